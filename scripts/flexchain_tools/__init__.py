@@ -1,0 +1,1 @@
+"""flexchain_tools: prepare, run and analyse LIGGGHTS simulations of flexible granular chains."""

@@ -1,0 +1,3 @@
+from flexchain_tools.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,32 @@
+"""The `scripts/flexchain` command line: one sub-command per module in `commands/`."""
+import argparse
+import importlib
+import sys
+
+from flexchain_tools.errors import UserError
+
+# Each module defines register(subparsers), which adds its parser with `func` set to its runner.
+COMMAND_MODULES = ["test"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="scripts/flexchain",
+        description="DEM simulation of flexible granular chains with LIGGGHTS.",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"flexchain_tools.commands.{name}").register(subparsers)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if extra and not getattr(args, "accepts_extra", False):
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    try:
+        return args.func(args, extra) or 0
+    except UserError as error:
+        print(f"flexchain {args.command}: error: {error}", file=sys.stderr)
+        return 2

@@ -1,0 +1,88 @@
+"""Running build/liggghts (serial or under mpirun) and reading its log."""
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pandas as pd
+
+from flexchain_tools.errors import UserError
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+LIGGGHTS_BINARY = REPO_ROOT / "build" / "liggghts"
+
+
+class LiggghtsError(RuntimeError):
+    """LIGGGHTS stopped with an error. `message` is its ERROR line, `output` all it printed."""
+
+    def __init__(self, message, output):
+        super().__init__(message)
+        self.message = message
+        self.output = output
+
+
+def mpirun_prefix(nprocs: int) -> list:
+    """The launcher for `nprocs` ranks: nothing for one rank, else Open MPI's mpirun."""
+    if nprocs < 1:
+        raise UserError(f"the number of MPI ranks must be at least 1, got {nprocs}")
+    if nprocs == 1:
+        return []
+    mpirun = shutil.which("mpirun")
+    if mpirun is None:
+        raise UserError("mpirun not found: install Debian's openmpi-bin")
+    prefix = [mpirun, "-np", str(nprocs), "--oversubscribe"]
+    if os.geteuid() == 0:
+        prefix.append("--allow-run-as-root")
+    return prefix
+
+
+def liggghts_command(input_file, nprocs=1, variables=None, log_file="log.liggghts", binary=None):
+    binary = Path(binary or LIGGGHTS_BINARY)
+    command = mpirun_prefix(nprocs) + [str(binary), "-in", str(input_file), "-log", str(log_file)]
+    for name, value in (variables or {}).items():
+        command += ["-var", name, str(value)]
+    return command
+
+
+def run_liggghts(input_file, workdir, nprocs=1, variables=None, log_file="log.liggghts",
+                 timeout=None, binary=None) -> str:
+    """Run a deck in `workdir` and return everything it printed; raise LiggghtsError on failure."""
+    binary = Path(binary or LIGGGHTS_BINARY)
+    if not binary.exists():
+        raise UserError(f"{binary} does not exist: build it with `scripts/flexchain test` "
+                        "or `cmake -S . -B build && cmake --build build`")
+    command = liggghts_command(input_file, nprocs, variables, log_file, binary)
+    result = subprocess.run(command, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, text=True, timeout=timeout)
+    output = result.stdout
+    error = re.search(r"^ERROR.*$", output, re.MULTILINE)
+    if result.returncode != 0 or error:
+        message = error.group(0) if error else f"LIGGGHTS exited with code {result.returncode}"
+        raise LiggghtsError(message, output)
+    return output
+
+
+def thermo_tables(log_text: str) -> list:
+    """The thermo output of each `run` in a LIGGGHTS log, as DataFrames with the header's columns."""
+    tables = []
+    lines = log_text.splitlines()
+    i = 0
+    while i < len(lines):
+        columns = lines[i].split()
+        if columns[:1] == ["Step"]:
+            rows = []
+            i += 1
+            while i < len(lines):
+                fields = lines[i].split()
+                if len(fields) != len(columns):
+                    break
+                try:
+                    rows.append([float(x) for x in fields])
+                except ValueError:
+                    break
+                i += 1
+            tables.append(pd.DataFrame(rows, columns=columns))
+        else:
+            i += 1
+    return tables
