@@ -164,9 +164,25 @@ endfunction()
 # Runs LIGGGHTS's own generators, so that every *_model_*.h, bond_*.h, angle_*.h, fix_*.h, ...
 # present in the merged tree is registered. Make.sh rewrites a style header only if it changed.
 function(flexchain_generate_styles merged)
-  # The generated whitelist is a cache of the automatic model list: remove it so that the list
-  # is rebuilt from the models present now. Our own combinations come from the user whitelist.
-  file(REMOVE "${merged}/style_contact_model.whitelist")
+  # style_contact_model.whitelist caches Make.sh's automatic list of model combinations, which
+  # takes it about 20 s to build. Rebuild it whenever the set of contact models changes, so that
+  # a new *_model_*.h is picked up. Our own combinations come from the user whitelist.
+  file(GLOB model_headers "${merged}/*_model_*.h")
+  list(SORT model_headers)
+  set(models "")
+  foreach(header IN LISTS model_headers)
+    file(STRINGS "${header}" lines REGEX "^(SURFACE|NORMAL|TANGENTIAL|COHESION|ROLLING)_MODEL\\(")
+    list(APPEND models ${lines})
+  endforeach()
+  set(signature_file "${CMAKE_BINARY_DIR}/liggghts-src/contact-models.txt")
+  set(previous "")
+  if(EXISTS "${signature_file}")
+    file(READ "${signature_file}" previous)
+  endif()
+  if(NOT previous STREQUAL "${models}")
+    file(REMOVE "${merged}/style_contact_model.whitelist")
+    file(WRITE "${signature_file}" "${models}")
+  endif()
   foreach(what style models)
     execute_process(
       COMMAND sh Make.sh ${what}
