@@ -1,0 +1,159 @@
+"""Reading LIGGGHTS text dumps (`dump custom`) into pandas.
+
+A snapshot is the block
+    ITEM: TIMESTEP / step / ITEM: NUMBER OF ATOMS / n / ITEM: BOX BOUNDS ... / 3 lines /
+    ITEM: ATOMS col1 col2 ... / n rows
+and becomes a DataFrame indexed by the atom id, with the header's column names.
+"""
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from flexchain_tools.errors import UserError
+
+
+class DumpError(UserError):
+    """The file is not a complete LIGGGHTS text dump with the columns needed."""
+
+
+@dataclass
+class Snapshot:
+    step: int
+    box: np.ndarray          # ((xlo, xhi), (ylo, yhi), (zlo, zhi))
+    atoms: pd.DataFrame      # one row per atom, indexed by id, sorted
+
+
+@dataclass
+class _Entry:
+    step: int
+    n_atoms: int
+    box: np.ndarray
+    columns: list
+    offset: int              # byte offset of the first atom row
+    line: int                # its line number (from 1), for messages
+
+
+def _expect(handle, path, line_no, prefix):
+    line = handle.readline()
+    if not line:
+        raise DumpError(f"{path} is truncated: it ends at line {line_no} where '{prefix}' "
+                        "was expected")
+    text = line.decode(errors="replace").strip()
+    if not text.startswith(prefix):
+        raise DumpError(f"{path} is not a LIGGGHTS text dump: line {line_no} is '{text[:60]}', "
+                        f"expected '{prefix}'")
+    return text
+
+
+def _number(handle, path, line_no, kind):
+    line = handle.readline()
+    try:
+        return kind(line.split()[0]) if kind is int else [float(x) for x in line.split()[:2]]
+    except (ValueError, IndexError):
+        if not line:
+            raise DumpError(f"{path} is truncated at line {line_no}") from None
+        raise DumpError(f"{path}: line {line_no} should hold a number, got "
+                        f"'{line.decode(errors='replace').strip()[:60]}'") from None
+
+
+def index_dump(path) -> list:
+    """The snapshots in a dump: step, atom count, box, columns and where their rows begin."""
+    path = Path(path)
+    if not path.is_file():
+        raise DumpError(f"{path} does not exist or is not a file")
+    if path.stat().st_size == 0:
+        raise DumpError(f"{path} is empty")
+    entries = []
+    line_no = 0
+    with open(path, "rb") as handle:
+        while True:
+            line = handle.readline()
+            line_no += 1
+            if not line:
+                break
+            if not line.strip():
+                continue
+            if not line.startswith(b"ITEM: TIMESTEP"):
+                raise DumpError(f"{path} is not a LIGGGHTS text dump: line {line_no} is "
+                                f"'{line.decode(errors='replace').strip()[:60]}', expected "
+                                "'ITEM: TIMESTEP'")
+            step = _number(handle, path, line_no + 1, int)
+            _expect(handle, path, line_no + 2, "ITEM: NUMBER OF ATOMS")
+            n_atoms = _number(handle, path, line_no + 3, int)
+            _expect(handle, path, line_no + 4, "ITEM: BOX BOUNDS")
+            box = np.array([_number(handle, path, line_no + 5 + k, float) for k in range(3)])
+            if box.shape != (3, 2):
+                raise DumpError(f"{path}: the box bounds of step {step} are incomplete")
+            header = _expect(handle, path, line_no + 8, "ITEM: ATOMS")
+            columns = header.split()[2:]
+            if not columns:
+                raise DumpError(f"{path}: the ITEM: ATOMS line of step {step} names no columns")
+            offset = handle.tell()
+            last = b"\n"
+            for k in range(n_atoms):
+                row = handle.readline()
+                if not row:
+                    raise DumpError(f"{path} is truncated: step {step} announces {n_atoms} atoms "
+                                    f"but holds only {k}")
+                last = row
+            if not last.endswith(b"\n"):
+                raise DumpError(f"{path} is truncated: the last row of step {step} is incomplete")
+            entries.append(_Entry(step, n_atoms, box, columns, offset, line_no + 9))
+            line_no += 8 + n_atoms
+    if not entries:
+        raise DumpError(f"{path} holds no snapshot")
+    return entries
+
+
+def dump_steps(path) -> list:
+    """The time steps of the snapshots in a dump, in file order."""
+    return [entry.step for entry in index_dump(path)]
+
+
+def read_snapshot(path, step=None, require=("id", "x", "y", "z")) -> Snapshot:
+    """The snapshot at `step` (default: the last one) of a text dump, as a Snapshot.
+
+    `require` names the columns that must be present; `id` becomes the index.
+    """
+    path = Path(path)
+    entries = index_dump(path)
+    if step is None:
+        entry = entries[-1]
+    else:
+        matches = [entry for entry in entries if entry.step == step]
+        if not matches:
+            steps = [entry.step for entry in entries]
+            shown = ", ".join(map(str, steps[:5] + (["..."] if len(steps) > 10 else [])
+                                  + steps[max(5, len(steps) - 5):]))
+            raise DumpError(f"{path} has no snapshot at step {step}; its steps are {shown}")
+        entry = matches[-1]
+    required = ["id", *[name for name in require if name != "id"]]
+    missing = [name for name in required if name not in entry.columns]
+    if missing:
+        raise DumpError(f"{path}: step {entry.step} lacks the column(s) {', '.join(missing)}; "
+                        f"it has {' '.join(entry.columns)} (dump custom with "
+                        f"{' '.join(required)} is needed)")
+    with open(path, "rb") as handle:
+        handle.seek(entry.offset)
+        rows = b"".join(handle.readline() for _ in range(entry.n_atoms))
+    try:
+        atoms = pd.read_csv(io.BytesIO(rows), sep=r"\s+", header=None, names=entry.columns,
+                            engine="c")
+    except (pd.errors.ParserError, ValueError) as error:
+        raise DumpError(f"{path}: the rows of step {entry.step} do not match its "
+                        f"{len(entry.columns)} columns ({error})") from None
+    not_numeric = [name for name in atoms.columns if not pd.api.types.is_numeric_dtype(atoms[name])]
+    if not_numeric:
+        raise DumpError(f"{path}: step {entry.step} has non-numeric values in column(s) "
+                        f"{', '.join(not_numeric)}")
+    if len(atoms) != entry.n_atoms or atoms.isna().any().any():
+        bad = int(atoms.isna().any(axis=1).to_numpy().argmax()) if len(atoms) else 0
+        raise DumpError(f"{path}: step {entry.step} has a row with too few or bad values "
+                        f"(line {entry.line + bad}); the file may be truncated or corrupt")
+    if atoms["id"].duplicated().any():
+        raise DumpError(f"{path}: step {entry.step} lists an atom id twice")
+    atoms = atoms.set_index("id").sort_index()
+    return Snapshot(entry.step, entry.box, atoms)

@@ -1,0 +1,236 @@
+"""The angle of repose of a heap of beads, from one snapshot (a DataFrame with x, y, z, radius).
+
+1. Surface. The floor is cut into square columns two bead diameters wide; the highest bead top
+   (z + radius, above the base) of each column is a surface point. Around the heap axis the
+   surface points are split into `n_sectors` equal azimuthal sectors and, in each, into radial
+   bins one bead diameter wide; a bin's surface is the mean of its points.
+2. Flank. In each sector the flank is the run of bins outward of the top cap (the last bin whose
+   surface is at or above `cap_fraction` of the heap height) up to the toe (the first bin below
+   `toe_fraction` of the height, or an empty bin). A least-squares line z = a + b r through these
+   bins gives the sector's angle atan(-b) and its base radius -a/b.
+3. Result. The angle of repose is the mean over the sectors with a fit, with their standard
+   deviation.
+
+It says "no heap" instead of giving a number when there are too few beads, the pile is lower than
+`min_height_diameters` bead diameters (a flat layer), its flat top reaches out to more than
+`max_plateau_ratio` of its footprint (a flat layer if it is wider than high, else a standing
+column), fewer than half of the sectors have a flank of at least `min_flank_bins` bins with a
+falling slope, or the mean angle exceeds `max_angle_deg` (a standing column).
+"""
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+import pandas as pd
+
+HEAP = "heap"
+NO_HEAP = "no heap"
+
+
+@dataclass(frozen=True)
+class HeapCriteria:
+    """Parameters of the measurement; the defaults are the documented ones (docs/repose.md)."""
+    n_sectors: int = 8
+    bin_width: Optional[float] = None       # m; default: one bead diameter
+    column_width: Optional[float] = None    # m; default: two bead diameters
+    cap_fraction: float = 0.8               # the top cap: surface above 80 % of the height
+    toe_fraction: float = 0.2               # the toe: surface below 20 % of the height
+    min_beads: int = 50
+    min_height_diameters: float = 3.0
+    max_plateau_ratio: float = 0.6
+    min_flank_bins: int = 3
+    max_angle_deg: float = 80.0
+
+
+@dataclass
+class HeapMeasurement:
+    status: str                             # HEAP or NO_HEAP
+    reason: str                             # why there is no heap ("" for a heap)
+    angle_deg: Optional[float]
+    angle_std_deg: Optional[float]
+    height_m: float
+    base_radius_m: Optional[float]
+    n_beads: int
+    centre: tuple                           # (x, y) of the heap axis, m
+    base_z: float                           # m
+    diameter: float                         # m, the median bead diameter
+    plateau_ratio: Optional[float]
+    sectors: pd.DataFrame = field(repr=False)   # one row per sector: its fit
+    profile: pd.DataFrame = field(repr=False)   # one row per (sector, radial bin)
+
+    def to_dict(self) -> dict:
+        """The JSON-ready summary: numbers in SI units and degrees; None where there is no heap."""
+        fitted = self.sectors["angle_deg"].notna()
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "angle_of_repose_deg": self.angle_deg,
+            "angle_std_deg": self.angle_std_deg,
+            "height_m": self.height_m,
+            "base_radius_m": self.base_radius_m,
+            "n_beads": self.n_beads,
+            "n_sectors": int(len(self.sectors)),
+            "n_sectors_fitted": int(fitted.sum()),
+            "sector_angles_deg": [None if np.isnan(a) else float(a)
+                                  for a in self.sectors["angle_deg"]],
+            "centre_m": [float(c) for c in self.centre],
+            "base_z_m": self.base_z,
+            "bead_diameter_m": self.diameter,
+            "plateau_ratio": self.plateau_ratio,
+        }
+
+
+def _bead_radius(frame, default_radius):
+    if "radius" in frame.columns:
+        return frame["radius"].to_numpy(float)
+    return np.full(len(frame), default_radius)
+
+
+def heap_centre(frame, base_z=None, default_radius=1e-3) -> tuple:
+    """The heap axis: mean (x, y) of the beads whose tops are in the upper half of the pile."""
+    top = frame["z"].to_numpy(float) + _bead_radius(frame, default_radius)
+    low = top.min() if base_z is None else base_z
+    upper = top >= low + 0.5 * (top.max() - low)
+    return float(frame["x"].to_numpy()[upper].mean()), float(frame["y"].to_numpy()[upper].mean())
+
+
+def surface_profile(frame, centre, n_sectors=8, bin_width=2e-3, column_width=4e-3, base_z=0.0,
+                    default_radius=1e-3) -> pd.DataFrame:
+    """The free surface around `centre`, per sector and radial bin of width `bin_width` (m).
+
+    The floor is cut into square columns of side `column_width`; the highest bead top in a column
+    (above `base_z`) is that column's surface point. Columns have equal areas, so the surface
+    point lies at the same mean depth below the true surface everywhere, and the slope is not
+    biased by how many beads a bin holds (the maximum over a whole bin would be: outer bins
+    hold more beads). Each surface point goes to the sector and radial bin of its bead; a bin's
+    `r_m` and `z_m` are the means over its surface points, `n_columns` their number. Empty bins
+    are absent.
+    """
+    dx = frame["x"].to_numpy(float) - centre[0]
+    dy = frame["y"].to_numpy(float) - centre[1]
+    top = frame["z"].to_numpy(float) + _bead_radius(frame, default_radius) - base_z
+    column = np.floor(np.column_stack([dx, dy]) / column_width).astype(np.int64)
+    key = (column[:, 0] - column[:, 0].min()) * (column[:, 1].max() - column[:, 1].min() + 1) \
+        + column[:, 1] - column[:, 1].min()
+    order = np.lexsort((top, key))
+    highest = order[np.r_[key[order][1:] != key[order][:-1], True]]   # last of each column
+    dx, dy, top = dx[highest], dy[highest], top[highest]
+    r = np.hypot(dx, dy)
+    sector = np.minimum((np.mod(np.arctan2(dy, dx), 2 * math.pi) / (2 * math.pi)
+                         * n_sectors).astype(int), n_sectors - 1)
+    surface = pd.DataFrame({"sector": sector, "bin": np.floor(r / bin_width).astype(int),
+                            "r_m": r, "z_m": top})
+    profile = (surface.groupby(["sector", "bin"])
+               .agg(r_m=("r_m", "mean"), z_m=("z_m", "mean"), n_columns=("z_m", "size"))
+               .reset_index())
+    profile.insert(1, "sector_centre_deg", (profile["sector"] + 0.5) * 360.0 / n_sectors)
+    return profile
+
+
+def fit_flank(sector_profile, height, cap_fraction=0.8, toe_fraction=0.2) -> dict:
+    """Fit a line to the flank of one sector's profile (rows sorted or not, one sector).
+
+    Returns the fit (`slope`, `intercept` in m, `angle_deg`, `base_radius_m`, `n_points`,
+    `r_min_m`, `r_max_m`, `cap_radius_m`, `footprint_m`) and `flank`, a boolean array marking the
+    rows used, in the order of `sector_profile`. angle_deg is NaN if fewer than two bins qualify.
+    """
+    order = np.argsort(sector_profile["bin"].to_numpy())
+    bins = sector_profile["bin"].to_numpy()[order]
+    r = sector_profile["r_m"].to_numpy(float)[order]
+    z = sector_profile["z_m"].to_numpy(float)[order]
+    cap_level, toe_level = cap_fraction * height, toe_fraction * height
+    capped = np.flatnonzero(z >= cap_level)
+    first = capped[-1] + 1 if capped.size else 0
+    # The flank ends at the first bin below the toe level.
+    stop = np.flatnonzero(z[first:] < toe_level)
+    last = first + (stop[0] if stop.size else len(z) - first)
+    flank_sorted = np.zeros(len(z), dtype=bool)
+    flank_sorted[first:last] = True
+    above_toe = np.flatnonzero(z >= toe_level)
+    result = {
+        "cap_radius_m": float(r[capped[-1]]) if capped.size else 0.0,
+        "footprint_m": float(r[above_toe[-1]]) if above_toe.size else 0.0,
+        "n_points": int(flank_sorted.sum()),
+        "slope": np.nan, "intercept": np.nan, "angle_deg": np.nan, "base_radius_m": np.nan,
+        "r_min_m": np.nan, "r_max_m": np.nan,
+    }
+    if result["n_points"] >= 2:
+        slope, intercept = np.polyfit(r[flank_sorted], z[flank_sorted], 1)
+        result.update(slope=float(slope), intercept=float(intercept),
+                      r_min_m=float(r[flank_sorted].min()), r_max_m=float(r[flank_sorted].max()))
+        if slope < 0:
+            result.update(angle_deg=math.degrees(math.atan(-slope)),
+                          base_radius_m=float(-intercept / slope))
+    flank = np.zeros(len(z), dtype=bool)
+    flank[order] = flank_sorted
+    result["flank"] = flank
+    return result
+
+
+def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
+                 default_radius=1e-3) -> HeapMeasurement:
+    """Measure the heap in `frame` (columns x, y, z and optionally radius, in m).
+
+    `centre` is the (x, y) of the heap axis (default: heap_centre), `base_z` the floor height
+    (default: the lowest bead bottom).
+    """
+    radius = _bead_radius(frame, default_radius)
+    n_beads = len(frame)
+    if n_beads == 0:
+        raise ValueError("measure_heap: the snapshot holds no beads")
+    diameter = float(2 * np.median(radius))
+    if base_z is None:
+        base_z = float((frame["z"].to_numpy(float) - radius).min())
+    if centre is None:
+        centre = heap_centre(frame, base_z, default_radius)
+    bin_width = criteria.bin_width or diameter
+    column_width = criteria.column_width or 2 * diameter
+    profile = surface_profile(frame, centre, criteria.n_sectors, bin_width, column_width, base_z,
+                              default_radius)
+    height = float(profile["z_m"].max())
+    profile["flank"] = False
+    fits = []
+    for sector in range(criteria.n_sectors):
+        rows = profile.index[profile["sector"] == sector]
+        fit = {"sector": sector, "sector_centre_deg": (sector + 0.5) * 360.0 / criteria.n_sectors}
+        if len(rows):
+            result = fit_flank(profile.loc[rows], height, criteria.cap_fraction,
+                               criteria.toe_fraction)
+            profile.loc[rows, "flank"] = result.pop("flank")
+            if result["n_points"] < criteria.min_flank_bins:
+                result.update(angle_deg=np.nan, base_radius_m=np.nan)
+            fit.update(result)
+        fits.append(fit)
+    sectors = pd.DataFrame(fits).reindex(columns=[
+        "sector", "sector_centre_deg", "angle_deg", "slope", "intercept", "base_radius_m",
+        "n_points", "r_min_m", "r_max_m", "cap_radius_m", "footprint_m"])
+
+    footprint = sectors["footprint_m"].mean()
+    plateau_ratio = float(sectors["cap_radius_m"].mean() / footprint) if footprint > 0 else None
+    fitted = sectors["angle_deg"].dropna()
+
+    def result(status, reason, angle=None, std=None, base_radius=None):
+        return HeapMeasurement(status, reason, angle, std, height, base_radius, n_beads,
+                               tuple(centre), base_z, diameter, plateau_ratio, sectors, profile)
+
+    c = criteria
+    if n_beads < c.min_beads:
+        return result(NO_HEAP, f"too few beads ({n_beads} < {c.min_beads})")
+    if height < c.min_height_diameters * diameter:
+        return result(NO_HEAP, f"flat layer: the pile is {height / diameter:.1f} bead diameters "
+                               f"high, below {c.min_height_diameters:g}")
+    if plateau_ratio is not None and plateau_ratio > c.max_plateau_ratio:
+        kind = "standing column" if height > footprint else "flat layer"
+        return result(NO_HEAP, f"{kind}: its flat top spans {plateau_ratio:.2f} of its footprint "
+                               f"radius (above {c.max_plateau_ratio:g})")
+    if len(fitted) < math.ceil(c.n_sectors / 2):
+        return result(NO_HEAP, f"no flank: only {len(fitted)} of {c.n_sectors} sectors have a "
+                               f"falling flank of at least {c.min_flank_bins} bins")
+    angle = float(fitted.mean())
+    std = float(fitted.std(ddof=1)) if len(fitted) > 1 else 0.0
+    if angle > c.max_angle_deg:
+        return result(NO_HEAP, f"standing column: the flank is {angle:.0f} deg steep, above "
+                               f"{c.max_angle_deg:g}")
+    base_radius = float(sectors.loc[fitted.index, "base_radius_m"].mean())
+    return result(HEAP, "", angle, std, base_radius)

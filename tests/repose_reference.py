@@ -1,0 +1,46 @@
+"""Synthetic heaps for the repose tests: random bead centres filling a known shape."""
+import math
+
+import numpy as np
+import pandas as pd
+
+DIAMETER = 2e-3
+# Bead centres per m^3 of a random packing of volume fraction 0.6
+NUMBER_DENSITY = 0.6 / (math.pi * DIAMETER**3 / 6)
+
+
+def _frame(points, rng):
+    n = len(points)
+    return pd.DataFrame({"mol": rng.integers(1, max(n // 12, 1) + 1, n), "type": 1,
+                         "x": points[:, 0], "y": points[:, 1], "z": points[:, 2],
+                         "radius": DIAMETER / 2}, index=pd.RangeIndex(1, n + 1, name="id"))
+
+
+def _uniform_cylinder(rng, radius, height, z0=0.0):
+    n = rng.poisson(NUMBER_DENSITY * math.pi * radius**2 * height)
+    r = radius * np.sqrt(rng.random(n))
+    phi = rng.random(n) * 2 * math.pi
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z0 + rng.random(n) * height])
+
+
+def cone(angle_deg, base_radius, roughness=DIAMETER, centre=(0.0, 0.0), seed=0):
+    """Random centres filling a cone of slope `angle_deg` and `base_radius` on z = 0 (centres at
+    least one radius above the floor). The surface is loose: each centre is kept if it lies below
+    the cone surface lowered by a uniform random depth in [0, roughness]."""
+    rng = np.random.default_rng(seed)
+    slope = math.tan(math.radians(angle_deg))
+    height = base_radius * slope
+    points = _uniform_cylinder(rng, base_radius, height)
+    r = np.hypot(points[:, 0], points[:, 1])
+    surface = (base_radius - r) * slope - roughness * rng.random(len(points))
+    points = points[(points[:, 2] <= surface)]
+    points[:, 2] += DIAMETER / 2
+    points[:, :2] += centre
+    return _frame(points, rng)
+
+
+def cylinder_fill(radius, height, seed=0):
+    """Random centres filling an upright cylinder: a flat layer (wide) or a column (tall)."""
+    rng = np.random.default_rng(seed)
+    points = _uniform_cylinder(rng, radius, height, z0=DIAMETER / 2)
+    return _frame(points, rng)
