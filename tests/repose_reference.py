@@ -44,3 +44,19 @@ def cylinder_fill(radius, height, seed=0):
     rng = np.random.default_rng(seed)
     points = _uniform_cylinder(rng, radius, height, z0=DIAMETER / 2)
     return _frame(points, rng)
+
+
+DUMP_COLUMNS = ["id", "mol", "type", "x", "y", "z", "vx", "vy", "vz", "radius", "fx", "fy", "fz"]
+
+
+def dump_text(frames, columns=DUMP_COLUMNS, box=((-0.1, 0.1), (-0.1, 0.1), (0.0, 0.2))):
+    """A LIGGGHTS `dump custom` text of {step: frame} (frames indexed by id; absent columns 0)."""
+    parts = []
+    for step, frame in frames.items():
+        table = frame.reset_index().reindex(columns=columns, fill_value=0.0)
+        parts.append(f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{len(table)}\n"
+                     "ITEM: BOX BOUNDS ff ff ff\n"
+                     + "".join(f"{lo:g} {hi:g}\n" for lo, hi in box)
+                     + f"ITEM: ATOMS {' '.join(columns)}\n"
+                     + table.to_csv(sep=" ", header=False, index=False))
+    return "".join(parts)

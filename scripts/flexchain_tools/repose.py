@@ -7,7 +7,9 @@
 2. Flank. In each sector the flank is the run of bins outward of the top cap (the last bin whose
    surface is at or above `cap_fraction` of the heap height) up to the toe (the first bin below
    `toe_fraction` of the height, or an empty bin). A least-squares line z = a + b r through these
-   bins gives the sector's angle atan(-b) and its base radius -a/b.
+   bins gives the sector's angle atan(-b) and its base radius, where the line comes down to half a
+   bead diameter above the base (the bead tops of a heap's edge lie one diameter up, its centres
+   half a diameter).
 3. Result. The angle of repose is the mean over the sectors with a fit, with their standard
    deviation.
 
@@ -128,10 +130,11 @@ def surface_profile(frame, centre, n_sectors=8, bin_width=2e-3, column_width=4e-
     return profile
 
 
-def fit_flank(sector_profile, height, cap_fraction=0.8, toe_fraction=0.2) -> dict:
+def fit_flank(sector_profile, height, cap_fraction=0.8, toe_fraction=0.2, toe_height=0.0) -> dict:
     """Fit a line to the flank of one sector's profile (rows sorted or not, one sector).
 
-    Returns the fit (`slope`, `intercept` in m, `angle_deg`, `base_radius_m`, `n_points`,
+    Returns the fit (`slope`, `intercept` in m, `angle_deg`, `base_radius_m` where the line comes
+    down to `toe_height` above the base, `n_points`,
     `r_min_m`, `r_max_m`, `cap_radius_m`, `footprint_m`) and `flank`, a boolean array marking the
     rows used, in the order of `sector_profile`. angle_deg is NaN if fewer than two bins qualify.
     """
@@ -161,7 +164,7 @@ def fit_flank(sector_profile, height, cap_fraction=0.8, toe_fraction=0.2) -> dic
                       r_min_m=float(r[flank_sorted].min()), r_max_m=float(r[flank_sorted].max()))
         if slope < 0:
             result.update(angle_deg=math.degrees(math.atan(-slope)),
-                          base_radius_m=float(-intercept / slope))
+                          base_radius_m=float((toe_height - intercept) / slope))
     flank = np.zeros(len(z), dtype=bool)
     flank[order] = flank_sorted
     result["flank"] = flank
@@ -196,7 +199,7 @@ def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
         fit = {"sector": sector, "sector_centre_deg": (sector + 0.5) * 360.0 / criteria.n_sectors}
         if len(rows):
             result = fit_flank(profile.loc[rows], height, criteria.cap_fraction,
-                               criteria.toe_fraction)
+                               criteria.toe_fraction, toe_height=diameter / 2)
             profile.loc[rows, "flank"] = result.pop("flank")
             if result["n_points"] < criteria.min_flank_bins:
                 result.update(angle_deg=np.nan, base_radius_m=np.nan)

@@ -1,2 +1,79 @@
+"""`flexchain repose`: the angle of repose of the heap in a LIGGGHTS text dump."""
+import argparse
+import json
+from pathlib import Path
+
+from flexchain_tools.atomic import atomic_path, write_text_atomic
+from flexchain_tools.dump import read_snapshot
+from flexchain_tools.errors import UserError
+from flexchain_tools.repose import HeapCriteria, measure_heap
+
+DESCRIPTION = """\
+Measure the angle of repose of the heap in one snapshot of a LIGGGHTS text dump (dump custom
+with at least id x y z; radius and mol are used when present). The free surface is found in
+azimuthal sectors around the heap axis, a line is fitted to each sector's flank between the top
+cap and the toe, and the angle is the mean +- standard deviation over the sectors (see
+docs/repose.md). Prints JSON on stdout: status ("heap" or "no heap", with the reason),
+angle_of_repose_deg, angle_std_deg (null for no heap), height_m, base_radius_m, n_beads, ...
+Writes profile.csv (the surface per sector and radial bin), heap.png (side view coloured by chain,
+with the fitted flanks) and repose.json into the dump's folder, or into --out.
+"""
+
+
 def register(subparsers):
-    pass
+    defaults = HeapCriteria()
+    parser = subparsers.add_parser(
+        "repose", help="measure the angle of repose in a LIGGGHTS text dump",
+        description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("dump", type=Path, help="LIGGGHTS text dump (dump custom)")
+    parser.add_argument("--step", type=int, help="time step of the snapshot (default: the last)")
+    parser.add_argument("--out", type=Path, metavar="DIR",
+                        help="folder for profile.csv, heap.png, repose.json "
+                             "(default: the dump's folder)")
+    parser.add_argument("--centre", type=float, nargs=2, metavar=("X", "Y"),
+                        help="heap axis (m) (default: mean x, y of the beads in the upper half "
+                             "of the pile)")
+    parser.add_argument("--base-z", type=float, metavar="Z",
+                        help="height of the floor (m) (default: the lowest bead bottom)")
+    parser.add_argument("--types", type=int, nargs="+", metavar="T",
+                        help="atom types that make up the heap (default: all), e.g. to leave "
+                             "out a fixed base layer")
+    parser.add_argument("--sectors", type=int, default=defaults.n_sectors,
+                        help="number of azimuthal sectors (default %(default)s)")
+    parser.add_argument("--cap-fraction", type=float, default=defaults.cap_fraction,
+                        help="the top cap left out of the fit: surface above this fraction of "
+                             "the height (default %(default)s)")
+    parser.add_argument("--toe-fraction", type=float, default=defaults.toe_fraction,
+                        help="the toe left out of the fit: surface below this fraction of the "
+                             "height (default %(default)s)")
+    parser.set_defaults(func=run)
+
+
+def run(args, extra):
+    if args.sectors < 1:
+        raise UserError(f"--sectors must be at least 1, got {args.sectors}")
+    if not 0 <= args.toe_fraction < args.cap_fraction <= 1:
+        raise UserError(f"need 0 <= --toe-fraction < --cap-fraction <= 1, got "
+                        f"{args.toe_fraction} and {args.cap_fraction}")
+    snapshot = read_snapshot(args.dump, args.step)
+    frame = snapshot.atoms
+    if args.types:
+        if "type" not in frame.columns:
+            raise UserError(f"{args.dump} has no type column, so --types cannot select beads")
+        frame = frame[frame["type"].isin(args.types)]
+    if frame.empty:
+        raise UserError(f"{args.dump}: step {snapshot.step} holds no beads"
+                        + (f" of type {' '.join(map(str, args.types))}" if args.types else ""))
+    criteria = HeapCriteria(n_sectors=args.sectors, cap_fraction=args.cap_fraction,
+                            toe_fraction=args.toe_fraction)
+    measurement = measure_heap(frame, centre=args.centre, base_z=args.base_z, criteria=criteria)
+    out = args.out or args.dump.resolve().parent
+    result = {"dump": str(args.dump), "step": snapshot.step, **measurement.to_dict()}
+    text = json.dumps(result, indent=2)
+    with atomic_path(out / "profile.csv") as temporary:
+        measurement.profile.to_csv(temporary, index=False)
+    from flexchain_tools.heap_plot import plot_heap   # matplotlib only when it is needed
+    plot_heap(frame, measurement, out / "heap.png", title=f"{args.dump.name}, step {snapshot.step}")
+    write_text_atomic(out / "repose.json", text + "\n")
+    print(text)
+    return 0

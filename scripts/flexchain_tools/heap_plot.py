@@ -1,0 +1,62 @@
+"""The picture of a measured heap: a side view coloured by chain and the fitted surface profile."""
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from flexchain_tools.atomic import atomic_path  # noqa: E402
+from flexchain_tools.repose import HEAP  # noqa: E402
+
+
+def plot_heap(frame, measurement, path, title=None):
+    """Write a PNG to `path` (atomically): left, the beads seen from the side (x - x_c against z,
+    coloured by molecule, i.e. by chain) with the mean fitted flanks; right, the surface profile
+    of every sector with its fitted line (grey points lie outside the fitted flank)."""
+    m = measurement
+    fig, (side, prof) = plt.subplots(1, 2, figsize=(12, 4.8), width_ratios=[1.6, 1])
+    x = (frame["x"].to_numpy(float) - m.centre[0]) * 1e3
+    z = (frame["z"].to_numpy(float) - m.base_z) * 1e3
+    colour_by = "mol" if "mol" in frame.columns else ("type" if "type" in frame.columns else None)
+    colours = (frame[colour_by].to_numpy() % 20) if colour_by else "tab:blue"
+    # Draw the far beads first, so that the near half (y > y_c) covers them as in a photograph.
+    order = np.argsort(frame["y"].to_numpy(float))
+    side.scatter(x[order], z[order], s=6, c=colours if colour_by is None else colours[order],
+                 cmap="tab20", vmin=0, vmax=19, linewidths=0)
+    side.set_xlabel("x - x_axis (mm)")
+    side.set_ylabel("height above base (mm)")
+    side.set_aspect("equal")
+    side.set_title(f"side view, coloured by {colour_by or 'bead'}", fontsize=10)
+
+    fitted = m.sectors.dropna(subset=["angle_deg"])
+    prof.scatter(m.profile["r_m"] * 1e3, m.profile["z_m"] * 1e3, s=8, c="0.75", label="surface")
+    cmap = plt.get_cmap("hsv")
+    for _, row in m.sectors.iterrows():
+        rows = m.profile[(m.profile["sector"] == row["sector"]) & m.profile["flank"]]
+        colour = cmap(row["sector"] / max(len(m.sectors), 1))
+        prof.scatter(rows["r_m"] * 1e3, rows["z_m"] * 1e3, s=10, color=colour)
+        if not math.isnan(row["angle_deg"]):
+            r = np.array([row["r_min_m"], row["r_max_m"]])
+            prof.plot(r * 1e3, (row["intercept"] + row["slope"] * r) * 1e3, color=colour, lw=1)
+    prof.set_xlabel("distance from the axis (mm)")
+    prof.set_ylabel("surface height (mm)")
+    prof.set_title(f"surface per sector ({len(fitted)} of {len(m.sectors)} fitted)", fontsize=10)
+
+    if m.status == HEAP:
+        slope = math.tan(math.radians(m.angle_deg))
+        for sign in (-1, 1):
+            r = np.array([0.0, m.base_radius_m])
+            side.plot(sign * r * 1e3, (m.diameter / 2 + (m.base_radius_m - r) * slope) * 1e3,
+                      "k--", lw=1.5)
+        headline = (f"angle of repose {m.angle_deg:.1f} ± {m.angle_std_deg:.1f} deg, "
+                    f"height {m.height_m * 1e3:.1f} mm, base radius {m.base_radius_m * 1e3:.1f} mm,"
+                    f" {m.n_beads} beads")
+    else:
+        headline = f"no heap: {m.reason} ({m.n_beads} beads)"
+    fig.suptitle(f"{title}\n{headline}" if title else headline, fontsize=11)
+    fig.tight_layout()
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, format="png", dpi=90)
+    plt.close(fig)

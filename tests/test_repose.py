@@ -1,0 +1,203 @@
+"""The angle-of-repose measurement, the dump reader and the `repose` command."""
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from flexchain_tools.cli import main
+from flexchain_tools.dump import DumpError, dump_steps, read_snapshot
+from flexchain_tools.repose import HEAP, NO_HEAP, HeapCriteria, measure_heap, surface_profile
+from repose_reference import DIAMETER, cone, cylinder_fill, dump_text
+
+
+@pytest.mark.parametrize("angle", [15, 20, 25, 30, 40, 50, 60])
+@pytest.mark.parametrize("seed", [1, 2])
+def test_synthetic_cones_give_their_angle_within_one_degree(angle, seed):
+    radius = 0.05
+    frame = cone(angle, radius, seed=seed)
+    m = measure_heap(frame)
+    assert m.status == HEAP, m.reason
+    assert m.angle_deg == pytest.approx(angle, abs=1.0)
+    assert 0 < m.angle_std_deg < 2.0
+    assert m.n_beads == len(frame)
+    # The pile's top: the cone's apex plus a bead radius, less up to a bead of roughness.
+    apex = radius * math.tan(math.radians(angle)) + DIAMETER
+    assert apex - 2.5 * DIAMETER < m.height_m <= apex + 1e-9
+    assert m.base_radius_m == pytest.approx(radius, abs=1.5 * DIAMETER)
+    assert m.to_dict()["n_sectors_fitted"] >= 6
+
+
+def test_an_off_centre_cone_is_found_and_measured():
+    frame = cone(35, 0.05, centre=(0.03, -0.02), seed=3)
+    m = measure_heap(frame)
+    assert m.centre == pytest.approx((0.03, -0.02), abs=DIAMETER)
+    assert m.angle_deg == pytest.approx(35, abs=1.0)
+
+
+def test_the_fit_leaves_out_the_cap_and_the_toe():
+    m = measure_heap(cone(30, 0.05, seed=4))
+    flank = m.profile[m.profile["flank"]]
+    height = m.height_m
+    assert flank["z_m"].min() >= 0.2 * height and flank["z_m"].max() < 0.8 * height
+    # nearly every bin between the two levels, outside the cap, is used
+    between = m.profile[(m.profile["z_m"] >= 0.25 * height) & (m.profile["z_m"] < 0.75 * height)]
+    assert between["flank"].mean() > 0.9
+
+
+def test_the_profile_is_the_highest_bead_of_each_column():
+    frame = pd.DataFrame({"x": [0.0101, 0.0102, 0.0301], "y": [0.0001, 0.0002, 0.0001],
+                          "z": [0.001, 0.005, 0.002], "radius": 0.001})
+    profile = surface_profile(frame, (0.0, 0.0), n_sectors=4, bin_width=0.002,
+                              column_width=0.004)
+    assert list(profile["bin"]) == [5, 15]
+    assert profile["z_m"].tolist() == pytest.approx([0.006, 0.003])
+    assert profile["r_m"].tolist() == pytest.approx([math.hypot(0.0102, 0.0002),
+                                                     math.hypot(0.0301, 0.0001)])
+
+
+@pytest.mark.parametrize("radius, height, kind", [
+    (0.05, 0.012, "flat layer"),     # six beads deep, wide
+    (0.05, 0.004, "flat layer"),     # two beads deep
+    (0.010, 0.05, "standing column"),
+    (0.016, 0.08, "standing column"),
+])
+def test_flat_layers_and_standing_columns_are_no_heap(radius, height, kind):
+    m = measure_heap(cylinder_fill(radius, height, seed=5))
+    assert m.status == NO_HEAP
+    assert kind in m.reason
+    summary = m.to_dict()
+    assert summary["status"] == "no heap"
+    assert summary["angle_of_repose_deg"] is None and summary["angle_std_deg"] is None
+
+
+def test_a_column_with_a_few_spilled_beads_is_still_no_heap():
+    column = cylinder_fill(0.012, 0.06, seed=6)
+    rng = np.random.default_rng(6)
+    r = rng.uniform(0.014, 0.04, 80)
+    phi = rng.uniform(0, 2 * math.pi, 80)
+    spill = pd.DataFrame({"x": r * np.cos(phi), "y": r * np.sin(phi), "z": DIAMETER / 2,
+                          "radius": DIAMETER / 2, "mol": 0, "type": 1})
+    frame = pd.concat([column, spill], ignore_index=True)
+    m = measure_heap(frame)
+    assert m.status == NO_HEAP and "standing column" in m.reason
+
+
+def test_too_few_beads_is_no_heap():
+    m = measure_heap(cone(30, 0.008, seed=1))
+    assert m.status == NO_HEAP and "too few beads" in m.reason
+
+
+# --- the dump reader ---------------------------------------------------------------------------
+
+def write(tmp_path, text, name="dump.heap"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_dump_gives_the_last_or_the_chosen_snapshot_indexed_by_id(tmp_path):
+    first, last = cone(30, 0.02, seed=1), cone(40, 0.02, seed=2)
+    shuffled = last.sample(frac=1.0, random_state=1)     # ranks write atoms in any order
+    path = write(tmp_path, dump_text({100: first, 2500: shuffled}))
+    assert dump_steps(path) == [100, 2500]
+    snapshot = read_snapshot(path)
+    assert snapshot.step == 2500
+    assert list(snapshot.atoms.columns) == ["mol", "type", "x", "y", "z", "vx", "vy", "vz",
+                                            "radius", "fx", "fy", "fz"]
+    pd.testing.assert_frame_equal(snapshot.atoms[["x", "y", "z"]], last[["x", "y", "z"]],
+                                  check_exact=False, rtol=1e-12)
+    np.testing.assert_array_equal(snapshot.box, [[-0.1, 0.1], [-0.1, 0.1], [0.0, 0.2]])
+    assert read_snapshot(path, step=100).atoms.shape[0] == len(first)
+    with pytest.raises(DumpError, match="no snapshot at step 7; its steps are 100, 2500"):
+        read_snapshot(path, step=7)
+
+
+def test_empty_dump_is_a_clear_error(tmp_path):
+    with pytest.raises(DumpError, match="is empty"):
+        read_snapshot(write(tmp_path, ""))
+
+
+def test_missing_dump_is_a_clear_error(tmp_path):
+    with pytest.raises(DumpError, match="does not exist"):
+        read_snapshot(tmp_path / "nothing")
+
+
+@pytest.mark.parametrize("cut, message", [
+    (lambda text: text[: text.rindex("\n", 0, len(text) - 2000) + 1],
+     r"truncated: step 2500 announces \d+ atoms but holds only \d+"),
+    (lambda text: text[:-7], "truncated: the last row of step 2500 is incomplete"),
+    (lambda text: text[: text.rindex("ITEM: BOX")], "truncated"),
+    (lambda text: text[: text.rindex("ITEM: ATOMS")] + "ITEM: ATOMS id x y z\n1 0.1",
+     "truncated"),
+])
+def test_truncated_dump_is_a_clear_error(tmp_path, cut, message):
+    text = dump_text({100: cone(30, 0.02, seed=1), 2500: cone(30, 0.02, seed=2)})
+    with pytest.raises(DumpError, match=message):
+        read_snapshot(write(tmp_path, cut(text)))
+
+
+def test_missing_columns_are_a_clear_error(tmp_path):
+    path = write(tmp_path, dump_text({5: cone(30, 0.02)}, columns=["id", "type", "x", "y"]))
+    with pytest.raises(DumpError, match=r"lacks the column\(s\) z; it has id type x y"):
+        read_snapshot(path)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("hello world\n", "not a LIGGGHTS text dump: line 1"),
+    ("ITEM: TIMESTEP\nten\n", "line 2 should hold a number"),
+    ("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\n"
+     "ITEM: ATOMS id x y z\n1 0 0 0\n2 0 zero 0\n", "non-numeric values in column"),
+    ("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\n"
+     "ITEM: ATOMS id x y z\n1 0 0 0\n2 0 0\n", "too few or bad values"),
+])
+def test_corrupt_dump_is_a_clear_error(tmp_path, text, message):
+    with pytest.raises(DumpError, match=message):
+        read_snapshot(write(tmp_path, text))
+
+
+# --- the command -------------------------------------------------------------------------------
+
+def test_repose_command_prints_json_and_writes_profile_and_picture(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    path = write(run_dir, dump_text({0: cylinder_fill(0.02, 0.04), 9000: cone(33, 0.05, seed=8)}))
+    assert main(["repose", str(path)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["status"] == "heap" and result["step"] == 9000
+    assert result["angle_of_repose_deg"] == pytest.approx(33, abs=1.0)
+    for key in ("angle_std_deg", "height_m", "base_radius_m", "n_beads"):
+        assert isinstance(result[key], (int, float))
+    assert sorted(p.name for p in run_dir.iterdir()) == ["dump.heap", "heap.png", "profile.csv",
+                                                         "repose.json"]
+    assert (run_dir / "heap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    profile = pd.read_csv(run_dir / "profile.csv")
+    assert {"sector", "r_m", "z_m", "flank"} <= set(profile.columns) and profile["flank"].any()
+    assert json.loads((run_dir / "repose.json").read_text()) == result
+
+
+def test_repose_command_reports_no_heap_for_the_chosen_step(tmp_path, capsys):
+    path = write(tmp_path, dump_text({0: cylinder_fill(0.02, 0.04), 9000: cone(33, 0.05)}))
+    out = tmp_path / "analysis"
+    assert main(["repose", str(path), "--step", "0", "--out", str(out)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["status"] == "no heap" and "standing column" in result["reason"]
+    assert result["angle_of_repose_deg"] is None
+    assert (out / "heap.png").is_file() and (out / "profile.csv").is_file()
+
+
+def test_repose_command_bad_dump_is_one_clear_line(tmp_path, capsys):
+    path = write(tmp_path, "")
+    assert main(["repose", str(path)]) == 2
+    error = capsys.readouterr().err
+    assert error == f"flexchain repose: error: {path} is empty\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dump.heap"]
+
+
+def test_criteria_are_parameters():
+    frame = cone(30, 0.05, seed=2)
+    strict = measure_heap(frame, criteria=HeapCriteria(max_angle_deg=20.0))
+    assert strict.status == NO_HEAP and "standing column" in strict.reason
+    assert measure_heap(frame, criteria=HeapCriteria(n_sectors=12)).angle_deg == pytest.approx(
+        30, abs=1.0)
