@@ -1,6 +1,6 @@
 """Atomic file output: write to a temporary file in the same folder, then rename it into place.
 
-A reader therefore sees either the old file, or no file, or the complete new one, never a partial one.
+A reader therefore sees the old file, no file or the complete new one, never a partial one.
 """
 import contextlib
 import os

@@ -6,7 +6,9 @@ spherical cap that keeps the bend angle at the tip at least `theta0`. A candidat
 lies inside the container and overlaps no placed bead (a cell grid of side one diameter: only the
 27 surrounding cells are searched) and no candidate accepted in the same round (a KD-tree of that
 round's candidates). A chain whose tip keeps failing backs off one bead at a time and, after too
-many back-offs, starts again elsewhere. The number of rounds is bounded, so it never hangs.
+many back-offs, starts again near the top of the region. The chains start below the height that
+holds them at the requested packing fraction; when progress stalls that top rises by a diameter,
+up to the container's height. The number of rounds is bounded, so it never hangs.
 
 Conventions: SI units, the container's axis is z, its base at z = 0, centred on x = y = 0.
 """
@@ -22,7 +24,8 @@ from flexchain_tools.errors import UserError
 
 # The Atoms columns that read_data expects for `atom_style hybrid granular molecular` in LIGGGHTS
 # 3.8: AtomVecHybrid::data_atom reads id type x y z, then each sub-style in order its own values,
-# AtomVecSphere::data_atom_hybrid "diameter density" and AtomVecMolecular::data_atom_hybrid "molecule".
+# AtomVecSphere::data_atom_hybrid "diameter density" and AtomVecMolecular::data_atom_hybrid
+# "molecule".
 ATOM_COLUMNS = ("id", "type", "x", "y", "z", "diameter", "density", "molecule")
 
 CELL_CAPACITY = 8          # centres at least one diameter apart: at most 8 in a cube of side d
@@ -89,7 +92,8 @@ class Box:
 
     def validate(self, diameter):
         if not (self.lx > 0 and self.ly > 0 and self.lz > 0):
-            raise UserError(f"the box needs positive sides, got {self.lx} x {self.ly} x {self.lz} m")
+            raise UserError(f"the box needs positive sides, got {self.lx} x {self.ly} x "
+                            f"{self.lz} m")
         if min(self.lx, self.ly, self.lz) < diameter:
             raise UserError(f"a bead of diameter {diameter} m does not fit in a box of "
                             f"{self.lx} x {self.ly} x {self.lz} m")
@@ -446,7 +450,8 @@ def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom
         f"{extra_bonds_per_atom} extra bond per atom",
         "",
     ]
-    header += [f"{float(lo)!r} {float(hi)!r} {axis}lo {axis}hi" for (lo, hi), axis in zip(domain, "xyz")]
+    header += [f"{float(lo)!r} {float(hi)!r} {axis}lo {axis}hi"
+               for (lo, hi), axis in zip(domain, "xyz")]
     n = c.n_beads
     atoms = np.column_stack([np.arange(1, n + 1), np.ones(n), points, np.full(n, c.diameter),
                              np.full(n, c.density), c.molecule_ids()])

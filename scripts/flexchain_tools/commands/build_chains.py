@@ -41,15 +41,19 @@ def register(subparsers):
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="FILE",
                         help="data file to write (refuses to replace one unless --force)")
     parser.add_argument("--force", action="store_true", help="replace an existing output file")
-    parser.add_argument("--diameter", type=float, default=2e-3, help="bead diameter d0 (m, default %(default)s)")
+    parser.add_argument("--diameter", type=float, default=2e-3,
+                        help="bead diameter d0 (m, default %(default)s)")
     parser.add_argument("--density", type=float, default=7850.0,
-                        help="bead density (kg/m^3); LIGGGHTS computes each mass from it (default %(default)s)")
+                        help="bead density (kg/m^3); LIGGGHTS computes each mass from it "
+                             "(default %(default)s)")
     parser.add_argument("--gap", type=float, default=0.5e-3,
                         help="initial gap between linked bead surfaces (m), within [0, l0]; "
                              "the centre distance is diameter + gap (default %(default)s)")
-    parser.add_argument("--l0", type=float, default=1e-3, help="largest gap of a link (m, default %(default)s)")
+    parser.add_argument("--l0", type=float, default=1e-3,
+                        help="largest gap of a link (m, default %(default)s)")
     parser.add_argument("--theta0", type=float, default=140.0,
-                        help="smallest bend angle at a bead (deg, 180 = straight; default %(default)s)")
+                        help="smallest bend angle at a bead (deg, 180 = straight; "
+                             "default %(default)s)")
     parser.add_argument("--packing", type=float, default=0.15,
                         help="volume fraction of the loose packing to build, in (0, 0.3]: the "
                              "chains start below the height that holds them at this fraction; "
@@ -62,7 +66,8 @@ def register(subparsers):
                              "(default: the container widened by one bead diameter)")
     parser.add_argument("--extra-bonds-per-atom", type=int, default=0, metavar="N",
                         help="room for N more bonds per atom (data-file header "
-                             "'extra bond per atom'), for bonds created later (default %(default)s)")
+                             "'extra bond per atom'), for bonds created later "
+                             "(default %(default)s)")
     parser.set_defaults(func=run)
 
 
