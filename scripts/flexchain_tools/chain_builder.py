@@ -249,8 +249,9 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
         raise UserError(
             f"could not place {n_chains} chains of {chain_length} beads in the "
             f"{container.describe()} within {max_rounds} rounds ({grower.placed_beads()} of "
-            f"{n_chains * chain_length} beads placed, filling up to {grower.top:.4g} m); "
-            f"use fewer beads or a larger container")
+            f"{n_chains * chain_length} beads placed, filling up to {grower.top:.4g} m; random "
+            f"growth reaches a volume fraction of about 0.1 to 0.15); use fewer beads or a "
+            f"larger container")
     positions = grower.positions.reshape(n_chains, chain_length, 3)
     fill_height = float(positions[..., 2].max() + diameter / 2)
     return ChainSet(positions, diameter, density, gap, l0, theta0_deg, container, fill_height,
