@@ -3,10 +3,9 @@ import argparse
 import json
 from pathlib import Path
 
-from flexchain_tools.atomic import atomic_path, write_text_atomic
-from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
-from flexchain_tools.repose import HeapCriteria, measure_heap
+from flexchain_tools.repose import HeapCriteria
+from flexchain_tools.repose_report import analyse_dump
 
 DESCRIPTION = """\
 Measure the angle of repose of the heap in one snapshot of a LIGGGHTS text dump (dump custom
@@ -55,25 +54,9 @@ def run(args, extra):
     if not 0 <= args.toe_fraction < args.cap_fraction <= 1:
         raise UserError(f"need 0 <= --toe-fraction < --cap-fraction <= 1, got "
                         f"{args.toe_fraction} and {args.cap_fraction}")
-    snapshot = read_snapshot(args.dump, args.step)
-    frame = snapshot.atoms
-    if args.types:
-        if "type" not in frame.columns:
-            raise UserError(f"{args.dump} has no type column, so --types cannot select beads")
-        frame = frame[frame["type"].isin(args.types)]
-    if frame.empty:
-        raise UserError(f"{args.dump}: step {snapshot.step} holds no beads"
-                        + (f" of type {' '.join(map(str, args.types))}" if args.types else ""))
     criteria = HeapCriteria(n_sectors=args.sectors, cap_fraction=args.cap_fraction,
                             toe_fraction=args.toe_fraction)
-    measurement = measure_heap(frame, centre=args.centre, base_z=args.base_z, criteria=criteria)
-    out = args.out or args.dump.resolve().parent
-    result = {"dump": str(args.dump), "step": snapshot.step, **measurement.to_dict()}
-    text = json.dumps(result, indent=2)
-    with atomic_path(out / "profile.csv") as temporary:
-        measurement.profile.to_csv(temporary, index=False)
-    from flexchain_tools.heap_plot import plot_heap   # matplotlib only when it is needed
-    plot_heap(frame, measurement, out / "heap.png", title=f"{args.dump.name}, step {snapshot.step}")
-    write_text_atomic(out / "repose.json", text + "\n")
-    print(text)
+    result = analyse_dump(args.dump, args.out, step=args.step, types=args.types,
+                          centre=args.centre, base_z=args.base_z, criteria=criteria)
+    print(json.dumps(result, indent=2))
     return 0

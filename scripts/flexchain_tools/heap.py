@@ -1,0 +1,309 @@
+"""The heap workflow: build chains, write the walls, run a heap deck under mpirun, measure.
+
+A run folder holds everything of one case:
+  case.json            the case and the deck variables (written before the run)
+  chains.data, *.stl   the built chains and the wall meshes
+  log.liggghts         LIGGGHTS's log; a resumed run writes log.resume<k>.liggghts
+  dump/ vtk/ links/ restart/, final.dump, final.restart   what the deck writes
+  profile.csv, heap.png  the angle-of-repose measurement
+  summary.json         written last and atomically: its presence means the case is complete
+"""
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from flexchain_tools import meshes
+from flexchain_tools.atomic import write_text_atomic
+from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
+from flexchain_tools.errors import UserError
+from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
+from flexchain_tools.repose_report import analyse_dump
+
+INPUTS = REPO_ROOT / "inputs"
+PROTOCOLS = ("lift", "pour")
+DIAMETER = 2e-3         # d0 (m)
+DENSITY = 7850.0        # steel (kg/m^3)
+BUILD_PACKING = 0.25    # volume fraction at which the builder grows the chains
+
+
+@dataclass(frozen=True)
+class Preset:
+    """The size and numerics of a case. Costs scale with beads x steps (see docs/heaps.md)."""
+    name: str
+    n_beads: int
+    container_radius: float   # lift: the tube; pour: the hopper (m)
+    kn: float                 # contact stiffness k_n = k_s, also the link's k_nt2 and k_c (N/m)
+    dt: float                 # (s)
+    lift_speed: float         # (m/s)
+    max_settle_time: float    # (s) settle in the tube; pour: added to max_rest_time
+    max_rest_time: float      # (s) heap at rest after the lift; pour: the whole pour
+    dump_time: float          # (s) between dumps and periodic restarts
+
+
+PRESETS = {
+    "quick": Preset("quick", n_beads=480, container_radius=0.006, kn=1e5, dt=2.5e-6,
+                    lift_speed=0.1, max_settle_time=0.3, max_rest_time=0.4, dump_time=0.05),
+    "default": Preset("default", n_beads=2400, container_radius=0.012, kn=1e5, dt=2.5e-6,
+                      lift_speed=0.05, max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
+    "paper": Preset("paper", n_beads=40000, container_radius=0.03, kn=1e6, dt=8e-7,
+                    lift_speed=0.02, max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
+}
+
+
+@dataclass(frozen=True)
+class HeapCase:
+    protocol: str
+    chain_length: int
+    mu: float
+    preset: Preset
+    seed: int = 1
+
+    def validate(self):
+        if self.protocol not in PROTOCOLS:
+            raise UserError(f"--protocol must be one of {', '.join(PROTOCOLS)}, "
+                            f"got {self.protocol!r}")
+        if not (isinstance(self.chain_length, int) and self.chain_length >= 1):
+            raise UserError(f"--chain-length M must be an integer >= 1, got {self.chain_length}")
+        if not 0 <= self.mu <= 10:
+            raise UserError(f"--mu must lie in [0, 10], got {self.mu}")
+        if self.preset.n_beads < self.chain_length:
+            raise UserError(f"the {self.preset.name} preset has {self.preset.n_beads} beads, "
+                            f"fewer than one chain of {self.chain_length}")
+
+    @property
+    def n_chains(self) -> int:
+        return self.preset.n_beads // self.chain_length
+
+
+# --- preparation ------------------------------------------------------------------------------
+
+def prepare(case: HeapCase, run_dir: Path) -> dict:
+    """Build the chains, write chains.data and the wall meshes; return the deck's variables."""
+    p = case.preset
+    radius = p.container_radius
+    volume = case.n_chains * case.chain_length * math.pi * DIAMETER**3 / 6
+    build_height = 1.5 * volume / (BUILD_PACKING * math.pi * radius**2) + 4 * DIAMETER
+    chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
+                          diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
+                          seed=case.seed)
+    tube_height = chains.fill_height + DIAMETER
+    # The material settles to a bulk volume fraction of about 0.5. As a cone with a 15-degree
+    # flank (flatter than any heap here) it would reach r15; the domain leaves room beyond it.
+    bulk = volume / 0.5
+    settled_height = bulk / (math.pi * radius**2)
+    r15 = (3 * bulk / (math.pi * math.tan(math.radians(15)))) ** (1 / 3)
+    reach = 1.5 * max(radius, r15) + 5 * DIAMETER
+    variables = {"inputs": INPUTS, "settings": INPUTS / "model.settings",
+                 "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
+                 "dump_time": p.dump_time, "restart_time": p.dump_time}
+    if case.protocol == "lift":
+        meshes.write_stl(run_dir / "cylinder.stl",
+                         meshes.frustum(radius, radius, 0.0, tube_height), "cylinder")
+        variables.update(cylinder_mesh="cylinder.stl", lift_speed=p.lift_speed,
+                         max_settle_time=p.max_settle_time, max_rest_time=p.max_rest_time)
+        z_range = (-0.005, 2 * tube_height + 2 * DIAMETER)
+        max_time = p.max_settle_time + tube_height / p.lift_speed + p.max_rest_time
+    else:
+        # A hopper tube above a 60-degree funnel whose orifice is wide enough for chains to
+        # flow (at least 6 bead diameters); the disk has twice the hopper's radius.
+        orifice = max(6 * DIAMETER, 0.4 * radius)
+        funnel_bottom = 0.5 * settled_height + 4 * DIAMETER
+        funnel_top = funnel_bottom + (radius - orifice) * math.tan(math.radians(60))
+        chains.positions[..., 2] += funnel_top
+        hopper_top = funnel_top + tube_height
+        meshes.write_stl(run_dir / "hopper.stl",
+                         meshes.frustum(radius, radius, funnel_top, hopper_top), "hopper")
+        meshes.write_stl(run_dir / "funnel.stl",
+                         meshes.frustum(orifice, radius, funnel_bottom, funnel_top), "funnel")
+        meshes.write_stl(run_dir / "disk.stl", meshes.disk(2.0 * radius, 0.0), "disk")
+        catch_z = -4 * DIAMETER
+        variables.update(hopper_mesh="hopper.stl", funnel_mesh="funnel.stl",
+                         disk_mesh="disk.stl", catch_z=catch_z,
+                         max_pour_time=p.max_settle_time + p.max_rest_time)
+        z_range = (catch_z - DIAMETER, hopper_top + 2 * DIAMETER)
+        max_time = p.max_settle_time + p.max_rest_time
+    domain = [[-reach, reach], [-reach, reach], list(z_range)]
+    write_data_file(chains, run_dir / "chains.data", domain=domain)
+    return {"variables": {k: str(v) for k, v in variables.items()},
+            "max_steps": int(max_time / p.dt), "n_beads": chains.n_beads}
+
+
+# --- running ----------------------------------------------------------------------------------
+
+class Progress:
+    """Reads LIGGGHTS's screen output and prints the share of steps done and an ETA.
+
+    Phases end as soon as the material is at rest, so the total is the largest possible number
+    of steps and the ETA an upper bound."""
+
+    def __init__(self, max_steps, stream=sys.stderr, every=5.0):
+        self.max_steps = max(1, int(max_steps))
+        self.stream = stream
+        self.every = every
+        self.start = time.monotonic()
+        self.first_step = None
+        self.last_print = -math.inf
+        self.phase = "setup"
+
+    def feed(self, line):
+        message = re.match(r"flexchain: (\w+)", line)
+        if message:
+            self.phase = message.group(1)
+            return
+        fields = line.split()
+        if len(fields) >= 5 and fields[0].isdigit() and fields[1].isdigit():
+            self.report(int(fields[0]))
+
+    def report(self, step):
+        if self.first_step is None:
+            self.first_step = step
+        now = time.monotonic()
+        if now - self.last_print < self.every:
+            return
+        self.last_print = now
+        done = step - self.first_step
+        eta = "?"
+        if done > 0:
+            eta = _duration((now - self.start) / done * max(0, self.max_steps - step))
+        share = 100.0 * min(1.0, step / self.max_steps)
+        print(f"flexchain heap: {share:5.1f}% of at most {self.max_steps} steps "
+              f"(step {step}, {self.phase}), ETA <= {eta}", file=self.stream, flush=True)
+
+
+def _duration(seconds):
+    seconds = int(round(seconds))
+    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+def resume_points(run_dir: Path, protocol: str) -> list:
+    """Where a resumed run may start, best first: (start_phase, restart file) pairs.
+
+    Each phase writes two alternating periodic restarts, so that one survives an interruption
+    during a write; a phase boundary writes its own restart. The lift restarts from its start."""
+    restart = run_dir / "restart"
+
+    def newest_first(names):
+        files = [restart / name for name in names if (restart / name).is_file()]
+        return sorted(files, key=lambda f: f.stat().st_mtime, reverse=True)
+
+    if protocol == "pour":
+        return [(1, f) for f in newest_first(["pour.a.restart", "pour.b.restart"])]
+    points = [(3, f) for f in newest_first(["rest.a.restart", "rest.b.restart",
+                                            "lifted.restart"])]
+    points += [(2, f) for f in newest_first(["settled.restart"])]
+    points += [(1, f) for f in newest_first(["settle.a.restart", "settle.b.restart"])]
+    return points
+
+
+def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_name: str,
+             max_steps: int):
+    """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
+    deck = INPUTS / f"in.heap_{case.protocol}"
+    command = liggghts_command(deck, nprocs, variables, log_file=log_name)
+    progress = Progress(max_steps)
+    output = []
+    with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          stdin=subprocess.DEVNULL, text=True, bufsize=1) as process:
+        for line in process.stdout:
+            output.append(line)
+            progress.feed(line)
+    text = "".join(output)
+    if process.returncode == 0 and "flexchain: finished" in text:
+        return True, text
+    error = re.search(r"^ERROR.*$", text, re.MULTILINE)
+    return False, error.group(0) if error else f"LIGGGHTS exited with code {process.returncode}"
+
+
+def liggghts_version(log_text: str) -> str:
+    match = re.search(r"^LIGGGHTS \(Version (.*?)\)", log_text, re.MULTILINE)
+    return match.group(1) if match else "unknown"
+
+
+def _next_log_name(run_dir: Path) -> str:
+    k = 1
+    while (run_dir / f"log.resume{k}.liggghts").exists():
+        k += 1
+    return f"log.resume{k}.liggghts"
+
+
+def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
+    """Make `out_dir` with the built chains, the meshes, case.json and deck.vars (the deck's
+    -var options, for running the deck by hand or from a batch script)."""
+    case.validate()
+    if out_dir.exists():
+        if not force:
+            raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
+                            "or --resume to continue it")
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True)
+    t0 = time.monotonic()
+    prepared = prepare(case, out_dir)
+    prepared["build_chains_s"] = round(time.monotonic() - t0, 2)
+    write_text_atomic(out_dir / "case.json",
+                      json.dumps({"case": asdict(case), "prepared": prepared}, indent=2))
+    options = " ".join(f"-var {name} {value}" for name, value in prepared["variables"].items())
+    write_text_atomic(out_dir / "deck.vars", options + "\n")
+    return prepared
+
+
+def _resume_attempts(case: HeapCase, out_dir: Path):
+    stored = json.loads((out_dir / "case.json").read_text())
+    if stored["case"] != asdict(case):
+        raise UserError(f"{out_dir} holds another case ({stored['case']}): resume it with the "
+                        "same options, or choose another --out")
+    attempts = [({"from_restart": 1, "restart_in": f"restart/{f.name}", "start_phase": phase},
+                 _next_log_name(out_dir)) for phase, f in resume_points(out_dir, case.protocol)]
+    return stored["prepared"], attempts or [({}, _next_log_name(out_dir))]
+
+
+def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> dict:
+    """Build, run and measure one case in `out_dir`; returns the summary (also summary.json).
+    With resume, a complete case returns its summary and a started one continues from its
+    last restart."""
+    out_dir = Path(out_dir)
+    if force and resume:
+        raise UserError("--force and --resume exclude each other")
+    started = time.monotonic()
+    if resume and (out_dir / "summary.json").is_file():
+        return json.loads((out_dir / "summary.json").read_text())
+    if resume and (out_dir / "case.json").is_file():
+        prepared, attempts = _resume_attempts(case, out_dir)
+    elif resume and out_dir.exists():
+        raise UserError(f"{out_dir} has no case.json: it is not a heap run folder")
+    else:
+        prepared = create_run_folder(case, out_dir, force)
+        attempts = [({}, "log.liggghts")]
+
+    timings = {"build_chains_s": prepared["build_chains_s"]}
+    t0 = time.monotonic()
+    for extra, log_name in attempts:
+        ok, result = run_deck(case, out_dir, {**prepared["variables"], **extra}, nprocs,
+                              log_name, prepared["max_steps"])
+        # A restart damaged by an interrupted write cannot be read: try the next one.
+        if ok or "restart file" not in result:
+            break
+    timings["liggghts_s"] = round(time.monotonic() - t0, 2)
+    if not ok:
+        raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")
+
+    t0 = time.monotonic()
+    # In the pour, beads that rolled off the disk lie on the catch plane: not part of the heap.
+    min_z = 0.0 if case.protocol == "pour" else None
+    measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=0.0)
+    timings["analysis_s"] = round(time.monotonic() - t0, 2)
+    timings["total_s"] = round(time.monotonic() - started, 2)
+    summary = {
+        "status": "complete",
+        "inputs": {**asdict(case), "nprocs": nprocs, "variables": prepared["variables"]},
+        "outputs": measurement,
+        "timings": timings,
+        "liggghts_version": liggghts_version(result),
+    }
+    write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
+    return summary
