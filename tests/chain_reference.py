@@ -165,8 +165,9 @@ OUTPUT = """\
 compute        ebond all pe bond
 compute        bl all bond/local eng force
 compute        bp all property/local batom1 batom2
-dump           forces all custom {every} forces.dump id x y z vx vy vz fx fy fz
-dump_modify    forces sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"
+compute        epa all pe/atom bond
+dump           forces all custom {every} forces.dump id x y z vx vy vz fx fy fz c_epa
+dump_modify    forces sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"
 dump           links all local {every} links.dump c_bp[1] c_bp[2] c_bl[1] c_bl[2]
 dump_modify    links format "%.17g %.17g %.17g %.17g"
 thermo_style   custom step atoms c_ebond

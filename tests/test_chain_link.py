@@ -95,6 +95,10 @@ def test_link_force_and_energy_on_every_branch(run_beads):
     # compute bond/local's force is the force on each bead along the line of centres
     first = np.array([i for i, _ in beads.bonds]) - 1
     np.testing.assert_allclose(-forces[first, 0], force, rtol=1e-12, atol=1e-20)
+    # compute pe/atom bond gives each bead half of each of its links' energy
+    per_atom = dump_forces(run.workdir)["c_epa"].to_numpy()
+    np.testing.assert_allclose(per_atom[first], 0.5 * eng, rtol=1e-12, atol=1e-30)
+    np.testing.assert_allclose(per_atom[first + 1], 0.5 * eng, rtol=1e-12, atol=1e-30)
     # compute pe bond sums the same energies (thermo prints 8 digits)
     assert run.thermo[-1]["ebond"].iloc[0] == pytest.approx(eng.sum(), rel=1e-6)
 
