@@ -157,7 +157,7 @@ fix  m2 all property/global kt peratomtypepair 1 {k_n}
 fix  m3 all property/global gamman peratomtypepair 1 0.0
 fix  m4 all property/global gammat peratomtypepair 1 0.0
 fix  m5 all property/global coefficientFriction peratomtypepair 1 0.5
-pair_style     gran model hooke/stiffness tangential history
+pair_style     gran model hooke/stiffness tangential {tangential}
 pair_coeff     * *
 """
 
@@ -176,7 +176,7 @@ thermo_modify  norm no
 
 
 def deck(coeffs: LinkCoeffs, data="data.beads", read=None, k_n=1.0e6, contact=True,
-         newton_bond="off", procs="* * *", dt=1.0e-8, special="0 1 1", body="run 0",
+         newton_bond="off", newton_pair="off", neighbor="bin", tangential="history", procs="* * *", dt=1.0e-8, special="0 1 1", body="run 0",
          output=True, comm="communicate    single vel yes", every=1):
     """A deck for the beads of `data` (or `read`, e.g. 'read_restart file'), ending with `body`;
     the dumps write every `every` steps (the tests read the last snapshot)."""
@@ -186,16 +186,16 @@ units          si
 atom_style     hybrid granular molecular
 atom_modify    map array sort 0 0.0
 boundary       f f f
-newton         off {newton_bond}
+newton         {newton_pair} {newton_bond}
 processors     {procs}
 {comm}
 special_bonds  lj/coul {special}
 {read}
-neighbor       0.0005 bin
+neighbor       0.0005 {neighbor}
 neigh_modify   delay 0
 """]
     if contact:
-        parts.append(CONTACT.format(k_n=_num(k_n)))
+        parts.append(CONTACT.format(k_n=_num(k_n), tangential=tangential))
     if coeffs is not None:
         parts.append(f"bond_style     chain/link\n{coeffs.bond_coeff()}\n")
     parts.append(f"timestep       {_num(dt)}\nfix            integr all nve/sphere\n")

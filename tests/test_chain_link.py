@@ -160,6 +160,16 @@ def test_linked_beads_get_no_contact(run_beads, nprocs):
     assert np.all(beads.x[[0, 2, 4, 5], 0] < 0.0) and np.all(beads.x[[1, 3, 6, 7], 0] > 0.0)
 
 
+@pytest.mark.parametrize("neighbor, newton_pair", [("nsq", "off"), ("bin", "on"), ("nsq", "on")])
+def test_exclusion_in_the_other_granular_builds(run_beads, neighbor, newton_pair):
+    # test_linked_beads_get_no_contact covers granular_bin_no_newton; these are the nsq builds
+    # and the newton-on builds (which pair gran allows only without contact history)
+    beads = contact_scene()
+    run = run_beads(beads, nprocs=2, procs="2 1 1", neighbor=neighbor, newton_pair=newton_pair,
+                    tangential="no_history")
+    assert_forces(run, beads, k_n=K_N)
+
+
 def test_newton_bond_on_and_off_agree(run_beads):
     beads = contact_scene()
     off = run_beads(beads, nprocs=2, procs="2 1 1", subdir="off", newton_bond="off")
