@@ -407,7 +407,7 @@ double BondChainLink::single(int type, double rsq, int i, int j, double &fforce)
   const double g = r - (atom->radius[i] + atom->radius[j]);
   double k_branch,energy;
   double fr = elastic(type,g,k_branch,energy);
-  if (r > 0.0 && beta[type] > 0.0 && k_branch > 0.0 && comm->ghost_velocity) {
+  if (r > 0.0 && beta[type] > 0.0 && k_branch > 0.0) {   // init_style ensured ghost velocities
     double **x = atom->x;
     double delx = x[i][0]-x[j][0], dely = x[i][1]-x[j][1], delz = x[i][2]-x[j][2];
     domain->minimum_image(delx,dely,delz);   // the caller's rsq is of the closest image
