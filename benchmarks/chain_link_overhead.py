@@ -135,8 +135,9 @@ def main(argv=None):
     print(f"{args.chains} chains x {BEADS} beads = {nbeads} beads, {args.steps} steps, "
           f"{args.nprocs} MPI rank(s), {args.repeats} alternating repeats")
     for name in names:
+        times = ", ".join(f"{t:.3f}" for t in wall[name])
         print(f"{name:9s} loop time min {min(wall[name]):.3f} s, median "
-              f"{statistics.median(wall[name]):.3f} s ({', '.join(f'{t:.3f}' for t in wall[name])}); "
+              f"{statistics.median(wall[name]):.3f} s ({times}); "
               f"process CPU median {statistics.median(cpu[name]):.3f} s; "
               f"min {1e9 * min(wall[name]) * args.nprocs / bead_steps:.1f} ns per bead-step; "
               f"last run's sections (s): {sections[name]}")

@@ -321,7 +321,8 @@ void BondChainLink::check_timestep()
   }
   const int nt = atom->ntypes;
   FixPropertyGlobal *kn = static_cast<FixPropertyGlobal*>(
-    modify->find_fix_property("kn","property/global","peratomtypepair",nt,nt,"bond chain/link",false));
+    modify->find_fix_property("kn","property/global","peratomtypepair",nt,nt,
+                              "bond chain/link",false));
   if (kn)
     for (int i = 0; i < nt; i++)
       for (int j = 0; j < nt; j++) kmax_n = MAX(kmax_n,kn->compute_array(i,j));
