@@ -1,0 +1,464 @@
+/* ----------------------------------------------------------------------
+   flexchain: LIGGGHTS 3.8 plugin for flexible granular chains.
+   GNU General Public License, version 2 or later (as LIGGGHTS).
+
+   angle_style chain/flex (see angle_chain_flex.h and docs/chain-flex.md)
+
+   Triplet (i1, i2, i3), i2 the centre, is the seed's (x1, x0, x2):
+     r1 = x1 - x0, r2 = x2 - x0                                  eqs. 16-17
+     theta = angle(r1, r2)                                       eq. 18
+     theta >= theta0: free bending, no force
+     theta <  theta0: df = k_theta*(theta0 - theta)              eqs. 21-22
+       f1 =  df*|r2|/(|r1|+|r2|) * u1   on i1                    eq. 23
+       f3 =  df*|r1|/(|r1|+|r2|) * u2   on i3                    eq. 24
+       f2 = -(f1 + f3)                  on i2                    eq. 25
+   u1, u2: unit vectors in the plane of r1, r2, perpendicular to r1 and r2,
+   pointing AWAY from the other branch (they open the angle; eqs. 19-20 as
+   printed point the other way):
+     u1 = (cos(theta) e1 - e2)/sin(theta),  u2 = (cos(theta) e2 - e1)/sin(theta)
+   Both moments about x0 have the magnitude df*|r1||r2|/(|r1|+|r2|) and
+   opposite directions, so the net force and the net moment vanish.
+------------------------------------------------------------------------- */
+
+#include <cmath>
+#include <stdlib.h>
+#include <string.h>
+#include "angle_chain_flex.h"
+#include "atom.h"
+#include "neighbor.h"
+#include "domain.h"
+#include "comm.h"
+#include "force.h"
+#include "update.h"
+#include "math_const.h"
+#include "memory.h"
+#include "error.h"
+
+using namespace LAMMPS_NS;
+using namespace MathConst;
+
+// A triplet with theta below this sine on the folded side (outer beads on top of
+// each other) has no bending plane: the direction of u1, u2 would be rounding noise.
+static const double SIN_FOLDED = 1.0e-6;
+// Warn when dt exceeds this fraction of sqrt(m_min/k_eff), the rule of thumb for
+// linear springs (model-notes.md: dt <= 0.2*sqrt(m/k)).
+static const double DT_FRACTION = 0.2;
+
+static const char *SYNTAX = "angle_coeff N k_theta theta0 [damping beta]";
+
+/* ----------------------------------------------------------------------
+   geometry of one triplet from its branch vectors (eqs. 16-18): the branch
+   lengths, r1.r2 and |r1 x r2|; returns theta via atan2, which is accurate
+   near 0 and 180 deg, where acos is not
+------------------------------------------------------------------------- */
+
+static inline double flex_angle(const double *del1, const double *del2,
+                                double &r1, double &r2, double &dot, double &cross)
+{
+  r1 = sqrt(del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2]);
+  r2 = sqrt(del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2]);
+  dot = del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2];
+  const double cx = del1[1]*del2[2] - del1[2]*del2[1];
+  const double cy = del1[2]*del2[0] - del1[0]*del2[2];
+  const double cz = del1[0]*del2[1] - del1[1]*del2[0];
+  cross = sqrt(cx*cx + cy*cy + cz*cz);
+  return atan2(cross,dot);
+}
+
+// Folded triplet (or a zero-length branch): no bending plane. The straight side
+// (theta -> 180 deg, only reached with theta0 = 180) needs no such guard: there
+// df/sin(theta) -> k_theta while |g1|, |g2| -> 0, so the force goes to 0.
+static inline bool folded(double r1, double r2, double dot, double cross)
+{
+  return dot >= 0.0 && cross <= SIN_FOLDED*r1*r2;
+}
+
+/* ---------------------------------------------------------------------- */
+
+AngleChainFlex::AngleChainFlex(LAMMPS *lmp) : Angle(lmp)
+{
+  k_theta = theta0 = theta0_deg = damping = NULL;
+  check_pending = 0;
+  nfolded = 0;
+  nfolded_since = 0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+AngleChainFlex::~AngleChainFlex()
+{
+  if (allocated) {
+    memory->destroy(setflag);
+    memory->destroy(k_theta);
+    memory->destroy(theta0);
+    memory->destroy(theta0_deg);
+    memory->destroy(damping);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void AngleChainFlex::compute(int eflag, int vflag)
+{
+  double del1[3],del2[3],g1[3],g2[3],f1[3],f3[3];
+  double eangle = 0.0;
+
+  if (eflag || vflag) ev_setup(eflag,vflag);
+  else evflag = 0;
+
+  if (check_pending) check_timestep();
+
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  int **anglelist = neighbor->anglelist;
+  int nanglelist = neighbor->nanglelist;
+  int nlocal = atom->nlocal;
+  int newton_bond = force->newton_bond;
+
+  for (int n = 0; n < nanglelist; n++) {
+    const int i1 = anglelist[n][0];
+    const int i2 = anglelist[n][1];
+    const int i3 = anglelist[n][2];
+    const int type = anglelist[n][3];
+
+    for (int k = 0; k < 3; k++) {
+      del1[k] = x[i1][k] - x[i2][k];
+      del2[k] = x[i3][k] - x[i2][k];
+    }
+    double r1,r2,dot,cross;
+    const double theta = flex_angle(del1,del2,r1,r2,dot,cross);
+    if (theta >= theta0[type]) continue;
+    if (folded(r1,r2,dot,cross)) {
+      nfolded++;
+      continue;
+    }
+
+    const double c = dot/(r1*r2);
+    const double s = cross/(r1*r2);
+    const double lever = r1*r2/(r1+r2);
+    const double dtheta = theta0[type] - theta;                   // eq. 21
+    double df = k_theta[type]*dtheta;                             // eq. 22
+
+    // g = sin(theta)*u: the opening directions, still scaled by sin(theta)
+    for (int k = 0; k < 3; k++) {
+      g1[k] = c*del1[k]/r1 - del2[k]/r2;
+      g2[k] = c*del2[k]/r2 - del1[k]/r1;
+    }
+
+    if (damping[type] > 0.0) {
+      // dtheta/dt = u1.(v1 - v0)/|r1| + u2.(v2 - v0)/|r2|; dashpot on the
+      // generalised coordinate lever*theta with the triplet's mean mass
+      double rate = 0.0;
+      for (int k = 0; k < 3; k++)
+        rate += g1[k]*(v[i1][k] - v[i2][k])/r1 + g2[k]*(v[i3][k] - v[i2][k])/r2;
+      rate /= s;
+      const double mass = (bead_mass(i1) + bead_mass(i2) + bead_mass(i3))/3.0;
+      df -= 2.0*damping[type]*sqrt(mass*k_theta[type]*lever)*rate;
+      if (df < 0.0) df = 0.0;   // a stop only pushes the angle open
+    }
+
+    const double a = df/s;
+    for (int k = 0; k < 3; k++) {
+      f1[k] = a*r2/(r1+r2)*g1[k];                                 // eq. 23
+      f3[k] = a*r1/(r1+r2)*g2[k];                                 // eq. 24
+    }
+
+    if (eflag) eangle = 0.5*k_theta[type]*dtheta*dtheta*lever;
+
+    if (newton_bond || i1 < nlocal) {
+      f[i1][0] += f1[0];
+      f[i1][1] += f1[1];
+      f[i1][2] += f1[2];
+    }
+    if (newton_bond || i2 < nlocal) {                             // eq. 25
+      f[i2][0] -= f1[0] + f3[0];
+      f[i2][1] -= f1[1] + f3[1];
+      f[i2][2] -= f1[2] + f3[2];
+    }
+    if (newton_bond || i3 < nlocal) {
+      f[i3][0] += f3[0];
+      f[i3][1] += f3[1];
+      f[i3][2] += f3[2];
+    }
+
+    if (evflag) ev_tally(i1,i2,i3,nlocal,newton_bond,eangle,f1,f3,
+                         del1[0],del1[1],del1[2],del2[0],del2[1],del2[2]);
+  }
+
+  report_folded();
+}
+
+/* ----------------------------------------------------------------------
+   sum the skipped folded triplets over all ranks and warn on rank 0.
+   Collective, but only at neighbour-list builds and at the last step of a
+   run (the same steps on every rank), so that there is no per-step reduction.
+------------------------------------------------------------------------- */
+
+void AngleChainFlex::report_folded()
+{
+  if (neighbor->ago != 0 && update->ntimestep != update->laststep) return;
+
+  bigint total = 0;
+  MPI_Allreduce(&nfolded,&total,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  if (total > 0 && comm->me == 0) {
+    char str[256];
+    sprintf(str,"angle chain/flex: skipped " BIGINT_FORMAT " folded triplet evaluation(s) "
+            "(theta ~ 0, no bending plane, no force) in steps " BIGINT_FORMAT " to "
+            BIGINT_FORMAT ": the chain has passed through itself",
+            total,nfolded_since,update->ntimestep);
+    error->warning(FLERR,str);
+  }
+  nfolded = 0;
+  nfolded_since = update->ntimestep + 1;
+}
+
+/* ----------------------------------------------------------------------
+   time-step check at setup. A straight symmetric triplet of equal beads
+   (mass m, link length L) bends with I = m L^2/6 against the moment
+   stiffness k_theta*L/2, so omega^2 = 3 k_theta/(m L), i.e. k_eff = 3 k_theta/L.
+   Bent triplets are slower (2.43 instead of 3 at 140 deg). Conservatively
+   m = the lightest bead of the triplet, L = its shortest branch or contact
+   distance R_i + R_centre.
+------------------------------------------------------------------------- */
+
+void AngleChainFlex::check_timestep()
+{
+  check_pending = 0;
+
+  double **x = atom->x;
+  double *radius = atom->radius;
+  int **anglelist = neighbor->anglelist;
+  int nanglelist = neighbor->nanglelist;
+
+  // the largest k_eff/m_min over my angles, and the triplet it belongs to
+  double worst[2] = {0.0,0.0};   // {k_eff/m_min, k_eff}
+  for (int n = 0; n < nanglelist; n++) {
+    const int i1 = anglelist[n][0];
+    const int i2 = anglelist[n][1];
+    const int i3 = anglelist[n][2];
+    double del1[3],del2[3];
+    for (int k = 0; k < 3; k++) {
+      del1[k] = x[i1][k] - x[i2][k];
+      del2[k] = x[i3][k] - x[i2][k];
+    }
+    double r1,r2,dot,cross;
+    flex_angle(del1,del2,r1,r2,dot,cross);
+    if (radius) {
+      r1 = MIN(r1,radius[i1] + radius[i2]);
+      r2 = MIN(r2,radius[i3] + radius[i2]);
+    }
+    const double length = MIN(r1,r2);
+    if (length <= 0.0) continue;
+    const double mass = MIN(bead_mass(i1),MIN(bead_mass(i2),bead_mass(i3)));
+    const double k_eff = 3.0*k_theta[anglelist[n][3]]/length;
+    if (k_eff/mass > worst[0]) {
+      worst[0] = k_eff/mass;
+      worst[1] = k_eff;
+    }
+  }
+
+  struct { double value; int rank; } mine = {worst[0],comm->me}, all;
+  MPI_Allreduce(&mine,&all,1,MPI_DOUBLE_INT,MPI_MAXLOC,world);
+  if (all.value <= 0.0) return;
+  MPI_Bcast(&worst[1],1,MPI_DOUBLE,all.rank,world);
+
+  const double t_angle = 1.0/sqrt(all.value);
+  if (update->dt > DT_FRACTION*t_angle && comm->me == 0) {
+    char str[512];
+    sprintf(str,"angle chain/flex: time step %g s is %.3g x sqrt(m_min/k_eff) = %g s "
+            "(k_eff = 3*k_theta/L = %g N/m); keep dt below %g x that, %g s "
+            "(see docs/chain-flex.md)",
+            update->dt,update->dt/t_angle,t_angle,worst[1],DT_FRACTION,DT_FRACTION*t_angle);
+    error->warning(FLERR,str);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+double AngleChainFlex::bead_mass(int i) const
+{
+  return atom->rmass ? atom->rmass[i] : atom->mass[atom->type[i]];
+}
+
+/* ---------------------------------------------------------------------- */
+
+void AngleChainFlex::allocate()
+{
+  allocated = 1;
+  int n = atom->nangletypes;
+
+  memory->create(k_theta,n+1,"angle:k_theta");
+  memory->create(theta0,n+1,"angle:theta0");
+  memory->create(theta0_deg,n+1,"angle:theta0_deg");
+  memory->create(damping,n+1,"angle:damping");
+
+  memory->create(setflag,n+1,"angle:setflag");
+  for (int i = 1; i <= n; i++) setflag[i] = 0;
+}
+
+/* ----------------------------------------------------------------------
+   one coefficient: a finite number, or an error naming the argument
+------------------------------------------------------------------------- */
+
+static double parse_coeff(Error *error, const char *name, const char *str)
+{
+  char *end;
+  const double value = strtod(str,&end);
+  if (end == str || *end != '\0' || !std::isfinite(value)) {
+    char msg[256];
+    snprintf(msg,sizeof(msg),"angle_coeff chain/flex: %s = '%s' is not a finite number "
+             "(syntax: %s)",name,str,SYNTAX);
+    error->all(FLERR,msg);
+  }
+  return value;
+}
+
+static void out_of_range(Error *error, const char *name, double value, const char *range)
+{
+  char msg[256];
+  snprintf(msg,sizeof(msg),"angle_coeff chain/flex: %s = %g is out of range: %s",
+           name,value,range);
+  error->all(FLERR,msg);
+}
+
+/* ----------------------------------------------------------------------
+   angle_coeff N k_theta theta0 [damping beta]   (also Angle Coeffs lines)
+------------------------------------------------------------------------- */
+
+void AngleChainFlex::coeff(int narg, char **arg)
+{
+  if (narg != 3 && narg != 5) {
+    char msg[256];
+    snprintf(msg,sizeof(msg),"angle_coeff chain/flex: expected 2 or 4 values after the "
+             "angle type, got %d (syntax: %s)",narg-1,SYNTAX);
+    error->all(FLERR,msg);
+  }
+  if (!allocated) allocate();
+
+  int ilo,ihi;
+  force->bounds(arg[0],atom->nangletypes,ilo,ihi);
+
+  const double k_one = parse_coeff(error,"k_theta",arg[1]);
+  if (!(k_one > 0.0)) out_of_range(error,"k_theta",k_one,"it must be > 0 (N/rad)");
+  const double theta0_one = parse_coeff(error,"theta0",arg[2]);
+  if (!(theta0_one > 0.0 && theta0_one <= 180.0))
+    out_of_range(error,"theta0",theta0_one,"it must be in (0, 180] degrees");
+
+  double damping_one = 0.0;
+  if (narg == 5) {
+    if (strcmp(arg[3],"damping") != 0) {
+      char msg[256];
+      snprintf(msg,sizeof(msg),"angle_coeff chain/flex: unknown keyword '%s', expected "
+               "'damping' (syntax: %s)",arg[3],SYNTAX);
+      error->all(FLERR,msg);
+    }
+    damping_one = parse_coeff(error,"damping",arg[4]);
+    if (!(damping_one >= 0.0))
+      out_of_range(error,"damping",damping_one,"it must be >= 0 (a damping ratio)");
+  }
+
+  int count = 0;
+  for (int i = ilo; i <= ihi; i++) {
+    k_theta[i] = k_one;
+    theta0_deg[i] = theta0_one;
+    theta0[i] = theta0_one*MY_PI/180.0;
+    damping[i] = damping_one;
+    setflag[i] = 1;
+    count++;
+  }
+
+  if (count == 0) {
+    char msg[256];
+    snprintf(msg,sizeof(msg),"angle_coeff chain/flex: angle type '%s' is out of range "
+             "1 to %d",arg[0],atom->nangletypes);
+    error->all(FLERR,msg);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void AngleChainFlex::init_style()
+{
+  for (int i = 1; i <= atom->nangletypes; i++)
+    if (damping[i] > 0.0 && comm->ghost_velocity == 0)
+      error->all(FLERR,"angle_style chain/flex damping requires ghost velocities: "
+                 "use 'communicate single vel yes'");
+  check_pending = 1;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double AngleChainFlex::equilibrium_angle(int i)
+{
+  return theta0[i];
+}
+
+/* ----------------------------------------------------------------------
+   proc 0 writes coeffs to the restart file (theta0 in degrees, as given)
+------------------------------------------------------------------------- */
+
+void AngleChainFlex::write_restart(FILE *fp)
+{
+  fwrite(&k_theta[1],sizeof(double),atom->nangletypes,fp);
+  fwrite(&theta0_deg[1],sizeof(double),atom->nangletypes,fp);
+  fwrite(&damping[1],sizeof(double),atom->nangletypes,fp);
+}
+
+/* ----------------------------------------------------------------------
+   proc 0 reads coeffs from the restart file, bcasts them
+------------------------------------------------------------------------- */
+
+void AngleChainFlex::read_restart(FILE *fp)
+{
+  allocate();
+
+  const int n = atom->nangletypes;
+  if (comm->me == 0) {
+    if (fread(&k_theta[1],sizeof(double),n,fp) != (size_t) n ||
+        fread(&theta0_deg[1],sizeof(double),n,fp) != (size_t) n ||
+        fread(&damping[1],sizeof(double),n,fp) != (size_t) n)
+      error->one(FLERR,"angle_style chain/flex: restart file ends inside the angle coeffs");
+  }
+  MPI_Bcast(&k_theta[1],n,MPI_DOUBLE,0,world);
+  MPI_Bcast(&theta0_deg[1],n,MPI_DOUBLE,0,world);
+  MPI_Bcast(&damping[1],n,MPI_DOUBLE,0,world);
+
+  for (int i = 1; i <= n; i++) {
+    theta0[i] = theta0_deg[i]*MY_PI/180.0;
+    setflag[i] = 1;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   proc 0 writes the Angle Coeffs section, in angle_coeff's syntax
+------------------------------------------------------------------------- */
+
+void AngleChainFlex::write_data(FILE *fp)
+{
+  for (int i = 1; i <= atom->nangletypes; i++)
+    fprintf(fp,"%d %.17g %.17g damping %.17g\n",i,k_theta[i],theta0_deg[i],damping[i]);
+}
+
+/* ----------------------------------------------------------------------
+   energy of one angle: the penalty energy at fixed link lengths
+------------------------------------------------------------------------- */
+
+double AngleChainFlex::single(int type, int i1, int i2, int i3)
+{
+  double **x = atom->x;
+
+  double del1[3],del2[3];
+  for (int k = 0; k < 3; k++) {
+    del1[k] = x[i1][k] - x[i2][k];
+    del2[k] = x[i3][k] - x[i2][k];
+  }
+  domain->minimum_image(del1);
+  domain->minimum_image(del2);
+
+  double r1,r2,dot,cross;
+  const double theta = flex_angle(del1,del2,r1,r2,dot,cross);
+  if (theta >= theta0[type] || folded(r1,r2,dot,cross)) return 0.0;
+  const double dtheta = theta0[type] - theta;
+  return 0.5*k_theta[type]*dtheta*dtheta*r1*r2/(r1+r2);
+}
