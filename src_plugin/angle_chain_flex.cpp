@@ -434,10 +434,27 @@ void AngleChainFlex::read_restart(FILE *fp)
    proc 0 writes the Angle Coeffs section, in angle_coeff's syntax
 ------------------------------------------------------------------------- */
 
+static void write_exact(FILE *fp, double value)
+{
+  // the shortest %g form that reads back as the same double (0.8, not 0.80000000000000004)
+  char buf[32];
+  for (int digits = 15; digits <= 17; digits++) {
+    snprintf(buf,sizeof(buf),"%.*g",digits,value);
+    if (strtod(buf,NULL) == value) break;
+  }
+  fprintf(fp," %s",buf);
+}
+
 void AngleChainFlex::write_data(FILE *fp)
 {
-  for (int i = 1; i <= atom->nangletypes; i++)
-    fprintf(fp,"%d %.17g %.17g damping %.17g\n",i,k_theta[i],theta0_deg[i],damping[i]);
+  for (int i = 1; i <= atom->nangletypes; i++) {
+    fprintf(fp,"%d",i);
+    write_exact(fp,k_theta[i]);
+    write_exact(fp,theta0_deg[i]);
+    fprintf(fp," damping");
+    write_exact(fp,damping[i]);
+    fprintf(fp,"\n");
+  }
 }
 
 /* ----------------------------------------------------------------------
