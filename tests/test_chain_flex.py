@@ -514,3 +514,19 @@ def test_time_step_warning(triplet_run, k_theta, warns):
         # k_eff = 3 k_theta / L with L = the contact distance 2 mm (shorter than both branches)
         expected = np.sqrt(ref.MASS * 0.002 / (3 * k_theta))
         assert float(found.group(3)) == pytest.approx(expected, rel=1e-5)
+
+
+def test_worked_example_of_the_docs(triplet_run):
+    """docs/chain-flex.md: k_theta = 100 N/rad, theta0 = 140 deg, links 2.5 mm, theta = 130 deg."""
+    rows = [make_row("sweep", 1, *ref.triplet(130.0, 0.0025, 0.0025))]
+    result, frame = triplet_run(rows=rows, before_run="angle_coeff 1 100 140")
+    _, _, f, _ = per_triplet(frame, rows)
+    df = 100.0 * np.radians(10.0)                      # eqs. 21-22: 17.453 N
+    assert np.linalg.norm(f[0, 0]) == pytest.approx(df / 2, rel=1e-12)   # equal links: half each
+    assert np.linalg.norm(f[0, 2]) == pytest.approx(df / 2, rel=1e-12)
+    # the centre: the two halves at +-(90 - 65) deg from the bisector add to df*cos(25 deg)
+    assert np.linalg.norm(f[0, 1]) == pytest.approx(df * np.cos(np.radians(25.0)), rel=1e-12)
+    energy = float(re.search(r"^EANGLE (\S+)", result.output, re.MULTILINE).group(1))
+    assert energy == pytest.approx(0.5 * 100.0 * np.radians(10.0) ** 2 * 0.00125, rel=1e-12)
+    assert (round(df, 3), round(df / 2, 3), round(df * np.cos(np.radians(25.0)), 2),
+            round(energy, 6)) == (17.453, 8.727, 15.82, 0.001904)
