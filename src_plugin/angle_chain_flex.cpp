@@ -40,6 +40,8 @@ using namespace MathConst;
 // A triplet with theta below this sine on the folded side (outer beads on top of
 // each other) has no bending plane: the direction of u1, u2 would be rounding noise.
 static const double SIN_FOLDED = 1.0e-6;
+// The cheap free-bending test in compute() decides only this far from cos(theta0).
+static const double COS_MARGIN = 1.0e-10;
 // Warn when dt exceeds this fraction of sqrt(m_min/k_eff), the rule of thumb for
 // linear springs (model-notes.md: dt <= 0.2*sqrt(m/k)).
 static const double DT_FRACTION = 0.2;
@@ -77,7 +79,7 @@ static inline bool folded(double r1, double r2, double dot, double cross)
 
 AngleChainFlex::AngleChainFlex(LAMMPS *lmp) : Angle(lmp)
 {
-  k_theta = theta0 = theta0_deg = damping = NULL;
+  k_theta = theta0 = cos_theta0 = theta0_deg = damping = NULL;
   check_pending = 0;
   nfolded = 0;
   nfolded_since = 0;
@@ -91,6 +93,7 @@ AngleChainFlex::~AngleChainFlex()
     memory->destroy(setflag);
     memory->destroy(k_theta);
     memory->destroy(theta0);
+    memory->destroy(cos_theta0);
     memory->destroy(theta0_deg);
     memory->destroy(damping);
   }
@@ -126,9 +129,17 @@ void AngleChainFlex::compute(int eflag, int vflag)
       del1[k] = x[i1][k] - x[i2][k];
       del2[k] = x[i3][k] - x[i2][k];
     }
+    // free bending (theta >= theta0, i.e. cos(theta) <= cos(theta0)), the common case in a
+    // heap, decided without atan2 and with one sqrt. The margin leaves the triplets within
+    // ~1e-10 of the switch (and nearly straight ones, where cos is flat) to the exact test.
+    const double rsq1 = del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2];
+    const double rsq2 = del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2];
+    if (del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2] <=
+        (cos_theta0[type] - COS_MARGIN)*sqrt(rsq1*rsq2)) continue;
+
     double r1,r2,dot,cross;
     const double theta = flex_angle(del1,del2,r1,r2,dot,cross);
-    if (theta >= theta0[type]) continue;
+    if (theta >= theta0[type]) continue;   // the same test, up to round-off
     if (folded(r1,r2,dot,cross)) {
       nfolded++;
       continue;
@@ -290,6 +301,7 @@ void AngleChainFlex::allocate()
 
   memory->create(k_theta,n+1,"angle:k_theta");
   memory->create(theta0,n+1,"angle:theta0");
+  memory->create(cos_theta0,n+1,"angle:cos_theta0");
   memory->create(theta0_deg,n+1,"angle:theta0_deg");
   memory->create(damping,n+1,"angle:damping");
 
@@ -363,6 +375,7 @@ void AngleChainFlex::coeff(int narg, char **arg)
     k_theta[i] = k_one;
     theta0_deg[i] = theta0_one;
     theta0[i] = theta0_one*MY_PI/180.0;
+    cos_theta0[i] = cos(theta0[i]);
     damping[i] = damping_one;
     setflag[i] = 1;
     count++;
@@ -426,6 +439,7 @@ void AngleChainFlex::read_restart(FILE *fp)
 
   for (int i = 1; i <= n; i++) {
     theta0[i] = theta0_deg[i]*MY_PI/180.0;
+    cos_theta0[i] = cos(theta0[i]);
     setflag[i] = 1;
   }
 }

@@ -37,6 +37,7 @@ class AngleChainFlex : public Angle {
  protected:
   double *k_theta;      // force per radian of closing beyond theta0 (N/rad)
   double *theta0;       // flex angle (rad), for compute()
+  double *cos_theta0;   // its cosine, for the cheap free-bending test
   double *theta0_deg;   // the same as given (degrees), for restart and data files
   double *damping;      // dashpot ratio beta (dimensionless), 0 = the seed
 

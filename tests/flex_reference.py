@@ -111,8 +111,9 @@ def write_data(path, x, angles, n_angle_types, box, bonds=(), n_bond_types=0, ve
     x = np.asarray(x, dtype=float)
     g = "{:.17g}".format   # exact round trip of doubles
     lines = ["LIGGGHTS data file written by tests/flex_reference.py", "",
-             f"{len(x)} atoms", "1 atom types",
-             f"{len(angles)} angles", f"{n_angle_types} angle types"]
+             f"{len(x)} atoms", "1 atom types"]
+    if n_angle_types:
+        lines += [f"{len(angles)} angles", f"{n_angle_types} angle types"]
     if n_bond_types:
         lines += [f"{len(bonds)} bonds", f"{n_bond_types} bond types"]
     lo, hi = box
@@ -127,8 +128,9 @@ def write_data(path, x, angles, n_angle_types, box, bonds=(), n_bond_types=0, ve
     if len(bonds):
         lines += ["", "Bonds", ""]
         lines += [f"{n + 1} {t} {a} {b}" for n, (t, a, b) in enumerate(bonds)]
-    lines += ["", "Angles", ""]
-    lines += [f"{n + 1} {t} {a} {b} {c}" for n, (t, a, b, c) in enumerate(angles)]
+    if len(angles):
+        lines += ["", "Angles", ""]
+        lines += [f"{n + 1} {t} {a} {b} {c}" for n, (t, a, b, c) in enumerate(angles)]
     Path(path).write_text("\n".join(lines) + "\n")
 
 
