@@ -134,7 +134,8 @@ void AngleChainFlex::compute(int eflag, int vflag)
     // ~1e-10 of the switch (and nearly straight ones, where cos is flat) to the exact test.
     const double rsq1 = del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2];
     const double rsq2 = del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2];
-    if (del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2] <=
+    // (strict <, so that a zero-length branch reaches the folded count below)
+    if (del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2] <
         (cos_theta0[type] - COS_MARGIN)*sqrt(rsq1*rsq2)) continue;
 
     double r1,r2,dot,cross;

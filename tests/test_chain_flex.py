@@ -48,6 +48,8 @@ def build_triplets(seed=3):
     # folded: exactly collinear on one side, and sin(theta) = 1e-9 (below the 1e-6 guard)
     add("folded", 1, np.array([0.0025, 0.0, 0.0]), np.array([0.002, 0.0, 0.0]))
     add("folded", 1, *ref.triplet(np.degrees(1e-9), 0.0025, 0.002, ref.random_orientation(rng)))
+    # a zero-length branch (two beads on the same spot) has no angle either
+    add("folded", 1, np.zeros(3), np.array([0.0, 0.0021, 0.0]))
     # damped, with random bead velocities of a few cm/s to 1 m/s
     for _ in range(20):
         theta = rng.uniform(60.0, 175.0)
@@ -279,9 +281,9 @@ def test_folded_triplets_get_no_force_no_nan_and_are_counted(serial):
     assert np.isfinite(frame.to_numpy()).all()
     _, _, f, _ = per_triplet(frame)
     folded = kinds("folded")
-    assert folded.sum() == 2 and np.all(f[folded] == 0.0)
+    assert folded.sum() == 3 and np.all(f[folded] == 0.0)
     warnings = re.findall(r"WARNING: angle chain/flex: skipped (\d+) folded triplet", output)
-    assert warnings == ["2"]
+    assert warnings == ["3"]
 
 
 def test_straight_triplet_with_theta0_180(serial):
@@ -530,3 +532,12 @@ def test_worked_example_of_the_docs(triplet_run):
     assert energy == pytest.approx(0.5 * 100.0 * np.radians(10.0) ** 2 * 0.00125, rel=1e-12)
     assert (round(df, 3), round(df / 2, 3), round(df * np.cos(np.radians(25.0)), 2),
             round(energy, 6)) == (17.453, 8.727, 15.82, 0.001904)
+
+
+def test_folded_count_is_reported_at_setup_and_at_the_end_of_a_run(triplet_run):
+    """A folded triplet at rest for 100 steps: counted once at setup, then 100 times by the end."""
+    rows = [TRIPLETS[i] for i in np.flatnonzero(kinds("folded"))[:1]] + ONE
+    result, _ = triplet_run(rows=rows, run="run 100")
+    warnings = re.findall(r"skipped (\d+) folded triplet evaluation\(s\) \(theta ~ 0, no bending "
+                          r"plane, no force\) in steps (\d+) to (\d+)", result.output)
+    assert warnings == [("1", "0", "0"), ("100", "1", "100")]
