@@ -282,12 +282,11 @@ def test_restart_and_data_file_round_trip(run_beads, run_deck, tmp_path):
                                rtol=0, atol=1e-9)
 
     # the data file: bond_style before read_data, coefficients from its Bond Coeffs section.
-    # Stock write_data gives a granular hybrid style a 'Masses' section of zeros, which
-    # read_data refuses (per-atom masses come from the density): drop it. Its velocities have
+    # With per-atom masses it has no Masses section (patches/0005). Its velocities have
     # 6 digits only, so compare the link forces, which depend on the positions alone
-    assert "\nMasses\n\n1 0\n" in data_text
+    assert "\nMasses\n" not in data_text
     (tmp_path / "fromdata").mkdir()
-    (tmp_path / "fromdata" / "half.data").write_text(data_text.replace("\nMasses\n\n1 0\n", ""))
+    (tmp_path / "fromdata" / "half.data").write_text(data_text)
     text = deck(None, read="bond_style     chain/link\nread_data      half.data", contact=False)
     links_data = dump_links(run_deck(text, subdir="fromdata").workdir)
     np.testing.assert_allclose(links_data[["eng", "force"]], links_first[["eng", "force"]],
