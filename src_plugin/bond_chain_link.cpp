@@ -266,7 +266,8 @@ void BondChainLink::init_style()
    is built. With the granular comm optimisation LIGGGHTS sends bead j when
    it is within cut/2 + skin/2 + R_j of the subdomain, so cut >= 2*(r_link - R_min)
    + skin covers a centre distance r_link = 2*R_max + l0 + STRETCH_WARN*2*R_max
-   with a skin to spare (and cut >= r_link + skin without the optimisation).
+   with a skin to spare (and cut >= r_link + skin without the optimisation); two
+   links when angles need them (newton_bond off).
    'communicate multi' ignores cutghostuser: there the stock "Bond atoms missing"
    error is the check
 ------------------------------------------------------------------------- */
@@ -287,14 +288,18 @@ void BondChainLink::check_ghost_cutoff()
   double l0max = 0.0;
   for (int i = 1; i <= atom->nbondtypes; i++) l0max = MAX(l0max,l0[i]);
   const double r_link = 2.0*radius_max + l0max + STRETCH_WARN*2.0*radius_max;
-  const double cut = 2.0*(r_link - radius_min) + neighbor->skin;
+  // With newton_bond off an angle is computed on every rank that owns one of its three beads,
+  // so its two end beads, two links apart, must be ghosts of each other.
+  const int links_spanned = (atom->nangles > 0 && !force->newton_bond) ? 2 : 1;
+  const double r_cover = links_spanned*r_link;
+  const double cut = 2.0*(r_cover - radius_min) + neighbor->skin;
 
   if (comm->cutghostuser < cut) {
     if (comm->me == 0) {
       char str[512];
       sprintf(str,"Bond style chain/link: communication cutoff raised from %g to %g m so that "
-              "ghosts cover linked beads up to %g m apart (2*R_max + l0 + %g*d)",
-              comm->cutghostuser,cut,r_link,STRETCH_WARN);
+              "ghosts cover %d link(s) of up to %g m (2*R_max + l0 + %g*d)",
+              comm->cutghostuser,cut,links_spanned,r_link,STRETCH_WARN);
       if (screen) fprintf(screen,"%s\n",str);
       if (logfile) fprintf(logfile,"%s\n",str);
     }
