@@ -1,0 +1,251 @@
+"""Contact model hooke/ratio + tangential history + rolling_friction linear (seed eqs. 9-14).
+
+Every deck holds its beads at fixed positions (no time integration), so the relative
+velocities and spins are constant and the reference in contact_reference.py can integrate the
+history step by step on its own. Forces and torques come from `dump custom` at every step.
+"""
+import math
+import re
+
+import numpy as np
+import pytest
+
+from contact_reference import (HEADER, Bead, Material, bead_lines, contact_series,
+                               fixed_geometry_deck, material_fixes, model_settings, read_dump,
+                               series)
+from flexchain_tools.liggghts import LiggghtsError
+
+D = 0.002
+R = D / 2
+DT = 1e-7
+# the seed's numbers: k_n = k_s = 1e6 N/m, beta = 0.2, mu = mu_r = 0.5
+SEED = Material()
+
+
+def run_forces(run_deck, deck, subdir):
+    run = run_deck(deck, subdir=subdir)
+    return read_dump(run.workdir / "dump.forces"), run.output
+
+
+def assert_matches(actual, expected, scale):
+    np.testing.assert_allclose(actual, expected, rtol=1e-9, atol=1e-11 * scale)
+
+
+def stacked(delta, a_kwargs=None, b_kwargs=None):
+    """Bead b at the origin, bead a above it with overlap delta."""
+    b = Bead(x=(0.0, 0.0, 0.0), **(b_kwargs or {}))
+    a = Bead(x=(0.0, 0.0, D - delta), **(a_kwargs or {}))
+    return a, b
+
+
+# --- normal (eqs. 9-10) -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("effective_mass", [False, True], ids=["average_mass", "effectiveMass_on"])
+@pytest.mark.parametrize("va,vb", [(0.0, 0.0), (-0.05, 0.02)], ids=["static", "approaching"])
+def test_normal_force_elastic_and_damping(run_deck, effective_mass, va, vb):
+    mat = Material(effective_mass=effective_mass)
+    # unequal masses, so that the average and the effective mass differ by a factor of ~2.3
+    a, b = stacked(1e-6, dict(v=(0, 0, va), density=7850.0), dict(v=(0, 0, vb), density=2500.0))
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a, b]), "normal")
+    fa, _, _ = contact_series(mat, a, b)
+    assert_matches(series(frames, 1)[0], fa, 1.0)
+    assert_matches(series(frames, 2)[0], -fa, 1.0)
+    if va == 0.0:
+        assert fa[0, 2] == pytest.approx(SEED.kn * 1e-6)          # 1 N at 1 um
+    else:
+        other = contact_series(Material(effective_mass=not effective_mass), a, b)[0]
+        assert abs(other[0, 2] - fa[0, 2]) > 0.01 * abs(fa[0, 2] - 1.0)
+
+
+@pytest.mark.parametrize("limit_force", [True, False], ids=["default_clamp", "limitForce_off"])
+@pytest.mark.parametrize("speed_factor", [0.9, 1.1], ids=["below_switch", "above_switch"])
+def test_normal_force_never_attractive_by_default(run_deck, limit_force, speed_factor):
+    mat = Material(limit_force=limit_force)
+    delta = 1e-6
+    m = 0.5 * 2 * Bead(x=(0, 0, 0)).mass
+    # separation speed at which k_n*delta = 2*beta_n*sqrt(m*k_n)*v_n: the total force is 0
+    v_switch = mat.kn * delta / (2 * mat.beta_n * math.sqrt(m * mat.kn))
+    a, b = stacked(delta, dict(v=(0, 0, speed_factor * v_switch)))
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a, b]), "clamp")
+    fz = series(frames, 1)[0][0, 2]
+    raw = mat.kn * delta - 2 * mat.beta_n * math.sqrt(m * mat.kn) * speed_factor * v_switch
+    expected = raw if (speed_factor < 1 or not limit_force) else 0.0
+    assert fz == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    if speed_factor > 1 and not limit_force:
+        assert fz < -0.05                                           # attractive, as asked
+
+
+def test_frozen_partner_acts_like_a_wall_for_the_mass(run_deck):
+    mat = Material()
+    a, b = stacked(1e-6, dict(v=(0, 0, -0.05), density=7850.0), dict(density=2500.0, frozen=True))
+    deck = fixed_geometry_deck(mat, [a, b], extra="group held id 2\nfix hold held freeze\n")
+    frames, _ = run_forces(run_deck, deck, "frozen")
+    fa, _, _ = contact_series(mat, a, b)
+    assert_matches(series(frames, 1)[0], fa, 1.0)
+    # m = m_a, not the average
+    expected = 1.0 + 2 * 0.2 * math.sqrt(a.mass * 1e6) * 0.05
+    assert fa[0, 2] == pytest.approx(expected, rel=1e-12)
+
+
+# --- tangential (eqs. 11-12) ------------------------------------------------------------------
+
+def test_tangential_dashpot_at_run0_uses_average_mass(run_deck):
+    """At setup there is no spring yet: F_t = -2*beta_t*sqrt(m*k_t)*v_t exactly."""
+    mat = Material(beta_t=0.3)
+    a, b = stacked(1e-6, dict(v=(0.01, 0.0, 0.0), density=7850.0), dict(density=2500.0))
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a, b]), "dashpot")
+    fa, ta, tb = contact_series(mat, a, b)
+    m = 0.5 * (a.mass + b.mass)
+    assert fa[0, 0] == pytest.approx(-2 * 0.3 * math.sqrt(m * 1e6) * 0.01, rel=1e-12)
+    force, torque = series(frames, 1)
+    assert_matches(force, fa, 1.0)
+    assert_matches(torque, ta, 1e-3)
+    assert_matches(series(frames, 2)[1], tb, 1e-3)
+
+
+def test_tangential_spring_then_coulomb_sliding(run_deck):
+    mat = Material()
+    a, b = stacked(1e-6, dict(v=(0.01, 0.004, 0.0)))
+    nsteps = 700
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a, b], nsteps=nsteps), "slide")
+    fa, ta, tb = contact_series(mat, a, b, nsteps, DT)
+    ft = np.linalg.norm(fa[:, :2], axis=1)
+    fn = fa[0, 2]
+    sliding = np.isclose(ft, mat.mu * fn, rtol=1e-12)
+    # the run covers both branches: the spring (+dashpot) first, then sliding at mu*F_n
+    assert 100 < np.argmax(sliding) < nsteps - 100 and sliding[-100:].all()
+    force, torque = series(frames, 1)
+    assert len(force) == nsteps + 1
+    assert_matches(force, fa, 1.0)
+    assert_matches(torque, ta, 1e-3)
+    assert_matches(series(frames, 2)[0], -fa, 1.0)
+    assert_matches(series(frames, 2)[1], tb, 1e-3)
+
+
+# --- rolling (eqs. 13-14) ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("effective_lever", [False, True], ids=["average_lever", "effectiveLever_on"])
+def test_rolling_spring_then_cap(run_deck, effective_lever):
+    mat = Material(effective_lever=effective_lever)
+    w = 10.0
+    # pure rolling: the contact points move together, so there is no tangential force
+    a, b = stacked(1e-6, dict(omega=(0.0, w, 0.0)), dict(omega=(0.0, -w, 0.0)))
+    nsteps = 800
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a, b], nsteps=nsteps), "roll")
+    fa, ta, tb = contact_series(mat, a, b, nsteps, DT)
+    rr = R / 2 if effective_lever else R
+    cap = mat.mu_r * rr * fa[0, 2]
+    mag = np.linalg.norm(ta, axis=1)
+    capped = np.isclose(mag, cap, rtol=1e-12)
+    assert 50 < np.argmax(capped) < nsteps - 100 and capped[-100:].all()
+    # below the cap: k_r = k_t*R_r^2 times the relative rotation 2*w*t
+    k = 100
+    assert mag[k] == pytest.approx(mat.kt * rr**2 * 2 * w * k * DT, rel=1e-12)
+    assert ta[-1, 1] < 0 < tb[-1, 1]                  # opposes the relative rotation of a
+    force, torque = series(frames, 1)
+    assert_matches(force, fa, 1.0)
+    assert_matches(torque, ta, 1e-3)
+    assert_matches(series(frames, 2)[1], tb, 1e-3)
+
+
+def test_oblique_pair_with_sliding_and_rolling(run_deck):
+    """All terms at once, on a contact normal along no axis."""
+    mat = Material(mu=0.3, mu_r=0.2)
+    n = np.array([0.3, -0.5, 0.81])
+    n /= np.linalg.norm(n)
+    b = Bead(x=(0.0, 0.0, 0.0), v=(0.001, -0.002, 0.0), omega=(2.0, -1.0, 3.0))
+    a = Bead(x=tuple(n * (0.00205 - 2e-6)), diameter=0.0021, density=7000.0,
+             v=(-0.004, 0.003, 0.002), omega=(-5.0, 4.0, 1.5))
+    nsteps = 600
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a, b], nsteps=nsteps), "oblique")
+    fa, ta, tb = contact_series(mat, a, b, nsteps, DT)
+    assert_matches(series(frames, 1)[0], fa, 2.0)
+    assert_matches(series(frames, 1)[1], ta, 1e-3)
+    assert_matches(series(frames, 2)[0], -fa, 2.0)
+    assert_matches(series(frames, 2)[1], tb, 1e-3)
+
+
+# --- wall -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("pfc_settings", [False, True], ids=["defaults", "effectiveMass_effectiveLever_on"])
+def test_wall_uses_bead_mass_and_radius(run_deck, pfc_settings):
+    mat = Material(effective_mass=pfc_settings, effective_lever=pfc_settings)
+    a = Bead(x=(0.0, 0.0, R - 1e-6), v=(0.03, -0.01, -0.01), omega=(5.0, 12.0, 2.0))
+    nsteps = 600
+    frames, _ = run_forces(run_deck, fixed_geometry_deck(mat, [a], wall=True, nsteps=nsteps), "wall")
+    fa, ta, _ = contact_series(mat, a, None, nsteps, DT)
+    force, torque = series(frames, 1)
+    assert_matches(force, fa, 1.0)
+    assert_matches(torque, ta, 1e-3)
+    # the run reaches both caps (sliding, then rolling with the lever R_i)
+    assert np.linalg.norm(fa[-1, :2]) == pytest.approx(mat.mu * fa[-1, 2], rel=1e-12)
+    tangential_torque = np.cross(-(R - 0.5e-6) * np.array([0, 0, 1.0]), fa[-1])
+    rolling = np.linalg.norm(ta[-1] - tangential_torque)
+    assert rolling == pytest.approx(mat.mu_r * R * fa[-1, 2], rel=1e-12)
+
+
+# --- optimised templates ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("rolling", ["linear", "off"])
+def test_no_unoptimized_warning(run_deck, rolling):
+    a = Bead(x=(0.0, 0.0, R - 1e-6))
+    run = run_deck(fixed_geometry_deck(SEED, [a], wall=True, rolling=rolling), subdir=rolling)
+    assert "unoptimized" not in run.output
+
+
+def test_unoptimized_warning_control(run_deck):
+    """The check above can fail: a combination outside the whitelists prints the warning."""
+    deck = HEADER + material_fixes(SEED) + bead_lines([Bead(x=(0.0, 0.0, 0.0))]) + \
+        "pair_style gran model hooke/ratio tangential no_history\npair_coeff * *\nrun 0\n"
+    assert "unoptimized" in run_deck(deck).output
+
+
+# --- bad input --------------------------------------------------------------------------------
+
+BAD_INPUT = {
+    "missing_rolling_friction": ("fix m6", None, r"coefficientRollingFriction"),
+    "missing_damping_ratio": ("fix m3", None, r"dampingRatioNormal"),
+    "negative_kn": ("fix m1", "fix m1 all property/global kn peratomtypepair 1 -1e6",
+                    r"kn has -1e\+06 for atom types 1 1; the valid range is kn > 0 \(N/m\)"),
+    "zero_kn": ("fix m1", "fix m1 all property/global kn peratomtypepair 1 0",
+                r"kn has 0 .*kn > 0"),
+    "negative_kt": ("fix m2", "fix m2 all property/global kt peratomtypepair 1 -5",
+                    r"kt has -5 .*kt >= 0 \(N/m\)"),
+    "negative_damping_ratio": ("fix m3", "fix m3 all property/global dampingRatioNormal peratomtypepair 1 -0.2",
+                               r"dampingRatioNormal has -0.2 .*\[0, 1\]"),
+    "damping_ratio_above_one": ("fix m4", "fix m4 all property/global dampingRatioTangential peratomtypepair 1 1.5",
+                                r"dampingRatioTangential has 1.5 .*\[0, 1\]"),
+    "negative_rolling_friction": ("fix m6", "fix m6 all property/global coefficientRollingFriction peratomtypepair 1 -0.1",
+                                  r"coefficientRollingFriction has -0.1 .*>= 0"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_INPUT))
+@pytest.mark.parametrize("wall", [False, True], ids=["pair", "wall"])
+def test_bad_input_is_a_clear_error(run_deck, case, wall):
+    prefix, replacement, pattern = BAD_INPUT[case]
+    lines = []
+    for line in material_fixes(SEED).splitlines():
+        if line.startswith(prefix + " "):
+            if replacement:
+                lines.append(replacement)
+        else:
+            lines.append(line)
+    model = "model hooke/ratio tangential history rolling_friction linear"
+    deck = HEADER + "\n".join(lines) + "\n" + bead_lines([Bead(x=(0.0, 0.0, R - 1e-6))])
+    if wall:
+        deck += f"fix wall all wall/gran {model} primitive type 1 zplane 0.0\n"
+    else:
+        deck += f"pair_style gran {model}\npair_coeff * *\n"
+    deck += "run 0\n"
+    with pytest.raises(LiggghtsError) as error:
+        run_deck(deck)
+    assert re.search(pattern, error.value.message), error.value.message
+
+
+def test_bad_setting_value_is_a_clear_error(run_deck):
+    deck = HEADER + material_fixes(SEED) + \
+        "pair_style gran model hooke/ratio tangential history effectiveMass maybe\n"
+    with pytest.raises(LiggghtsError) as error:
+        run_deck(deck)
+    assert "effectiveMass" in error.value.message and "maybe" in error.value.message
