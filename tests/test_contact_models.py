@@ -249,3 +249,81 @@ def test_bad_setting_value_is_a_clear_error(run_deck):
     with pytest.raises(LiggghtsError) as error:
         run_deck(deck)
     assert "effectiveMass" in error.value.message and "maybe" in error.value.message
+
+
+# --- restart ----------------------------------------------------------------------------------
+
+RESTART_SETUP = """\
+group held id 1 2
+group free id 3 4
+fix gravi free gravity 9.81 vector 0.0 0.0 -1.0
+fix integr free nve/sphere
+"""
+RESTART_DUMP = """\
+dump d all custom {every} dump.forces id x y z vx vy vz fx fy fz tqx tqy tqz
+dump_modify d sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"
+"""
+
+
+def restart_beads():
+    """A held pair above the wall, loaded in sliding and rolling (below both caps by the end),
+    and a free bead resting on the wall under a free bead, both sliding and spinning."""
+    lift = np.array([0.0, 0.0, 0.004])
+    a, b = stacked(1e-6, dict(v=(0.006, 0.0, 0.0), omega=(0.0, 3.0, 0.0)),
+                   dict(omega=(0.0, -3.0, 0.0)))
+    a.x, b.x = tuple(np.add(a.x, lift)), tuple(np.add(b.x, lift))
+    # overlaps near the static ones (m*g/k_n ~ 3e-10 m), so the free beads stay in contact
+    on_wall = Bead(x=(0.005, 0.0, R - 6e-10), v=(0.002, 0.0, 0.0), omega=(0.0, 5.0, 0.0))
+    on_top = Bead(x=(0.0051, 0.0, R - 6e-10 + math.sqrt((D - 3e-10)**2 - 1e-8)),
+                  omega=(1.0, 0.0, 0.0))
+    return [a, b, on_wall, on_top]
+
+
+def test_restart_preserves_contact_and_rolling_history(run_deck):
+    mat = Material(effective_mass=True, limit_force=False)
+    half = 300
+    model = "model hooke/ratio tangential history rolling_friction linear"
+    settings = model_settings(mat)
+    wall = f"fix wall all wall/gran {model} primitive type 1 zplane 0.0 {settings}\n"
+    start = HEADER + material_fixes(mat) + f"pair_style gran {model} {settings}\npair_coeff * *\n" \
+        + wall + bead_lines(restart_beads()) + RESTART_SETUP + f"timestep {DT!r}\n"
+
+    whole = run_deck(start + RESTART_DUMP.format(every=2 * half) + f"run {2 * half}\n",
+                     subdir="whole")
+    first = run_deck(start + f"run {half}\nwrite_restart contacts.restart\n", subdir="split")
+    # not in a LIGGGHTS 3.8 restart file: newton, neighbour and comm settings, the time step,
+    # and the contact model settings (only the model names are stored): the pair style is
+    # given again, and its contact history comes back from the restart file
+    second = run_deck("read_restart contacts.restart\nnewton off\nneigh_modify delay 0\n"
+                      f"communicate single vel yes\ntimestep {DT!r}\n" + material_fixes(mat)
+                      + f"pair_style gran {model} {settings}\npair_coeff * *\n" + wall + "fix gravi free gravity 9.81 vector 0.0 0.0 -1.0\n"
+                      "fix integr free nve/sphere\n" + RESTART_DUMP.format(every=half)
+                      + f"run {half}\n", subdir="split")
+    assert "unoptimized" not in first.output + second.output
+    expected = read_dump(whole.workdir / "dump.forces")[2 * half]
+    actual = read_dump(second.workdir / "dump.forces")[2 * half]
+    # held beads: constant velocities, so the split run must reproduce the history exactly
+    np.testing.assert_allclose(actual.loc[[1, 2]], expected.loc[[1, 2]], rtol=1e-12, atol=1e-20)
+    # free beads: LIGGGHTS's setup after read_restart evaluates the dashpots with the full-step
+    # velocity where the uninterrupted run used the half-step one (stock velocity Verlet), so
+    # the first kick differs slightly; measured: positions to ~5e-15 m, velocities to ~2e-6 of
+    # their largest component, forces to ~1e-6 of a bead's weight
+    free = [3, 4]
+    weight = restart_beads()[2].mass * 9.81
+    tolerance = {"x": 1e-13, "y": 1e-13, "z": 1e-13,
+                 "fx": 1e-5 * weight, "fy": 1e-5 * weight, "fz": 1e-5 * weight,
+                 "tqx": 1e-5 * weight * R, "tqy": 1e-5 * weight * R, "tqz": 1e-5 * weight * R}
+    for column in ["vx", "vy", "vz"]:
+        tolerance[column] = 1e-5 * np.abs(expected.loc[free, column]).max()
+    for column, atol in tolerance.items():
+        np.testing.assert_allclose(actual.loc[free, column], expected.loc[free, column],
+                                   rtol=0, atol=atol, err_msg=column)
+    # the held pair carries its history through the restart: it matches the reference at 2N
+    a, b = restart_beads()[:2]
+    fa, ta, tb = contact_series(mat, a, b, 2 * half, DT)
+    assert 0.3 < np.linalg.norm(fa[-1, :2]) / (mat.mu * fa[-1, 2]) < 0.95
+    rolling = (tb[-1] - ta[-1]) / 2                      # equal radii: T_a = -c n x F_t - M_r
+    assert 0.3 < np.linalg.norm(rolling) / (mat.mu_r * R * fa[-1, 2]) < 0.95
+    assert_matches(actual.loc[1, ["fx", "fy", "fz"]].to_numpy(float), fa[-1], 1.0)
+    assert_matches(actual.loc[1, ["tqx", "tqy", "tqz"]].to_numpy(float), ta[-1], 1e-3)
+    assert_matches(actual.loc[2, ["tqx", "tqy", "tqz"]].to_numpy(float), tb[-1], 1e-3)
