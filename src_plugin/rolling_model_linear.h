@@ -14,8 +14,9 @@
 
    The spring moment is kept per contact in the history. Before each increment
    it is projected onto the current tangent plane and rescaled to its old
-   magnitude, which is exact for a rigid rotation of the contact about any
-   axis and keeps the moment perpendicular to the normal.
+   magnitude (as LAMMPS's granular history does): the moment stays perpendicular
+   to the normal, keeps its magnitude, and turns with the contact up to an error
+   of second order in the normal's rotation per step.
 
    Property (fix property/global ... peratomtypepair):
      coefficientRollingFriction   dimensionless, >= 0

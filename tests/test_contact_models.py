@@ -327,3 +327,36 @@ def test_restart_preserves_contact_and_rolling_history(run_deck):
     assert_matches(actual.loc[1, ["fx", "fy", "fz"]].to_numpy(float), fa[-1], 1.0)
     assert_matches(actual.loc[1, ["tqx", "tqy", "tqz"]].to_numpy(float), ta[-1], 1e-3)
     assert_matches(actual.loc[2, ["tqx", "tqy", "tqz"]].to_numpy(float), tb[-1], 1e-3)
+
+
+def test_rolling_history_follows_a_rotating_contact(run_deck):
+    """Load a rolling moment, then turn the pair rigidly by 90 degrees about z (no relative
+    spin). The stored moment is projected onto the new tangent plane and rescaled each step:
+    its magnitude is kept exactly, it stays perpendicular to the normal, and it turns with the
+    contact up to an error of order (steps * angle_per_step^2), the projection's second order
+    term when the moment has components both in and out of the plane of rotation."""
+    mat = Material()
+    w = (0.0, 10.0, 5.0)
+    a = Bead(x=(D - 1e-6, 0.0, 0.0), omega=w)
+    b = Bead(x=(0.0, 0.0, 0.0), omega=tuple(-c for c in w))
+    load, turn = 100, 1000
+    period = 4 * turn * DT
+    deck = fixed_geometry_deck(mat, [a, b], nsteps=load)
+    deck += f"fix turn all move rotate 0.0 0.0 0.0 0.0 0.0 1.0 {period!r}\nrun {turn}\n"
+    frames, _ = run_forces(run_deck, deck, "turn")
+    fa, ta, tb = contact_series(mat, a, b, load, DT)
+    loaded = (tb[-1] - ta[-1]) / 2                  # the rolling moment: +M_r on b, -M_r on a
+    assert np.linalg.norm(loaded) < 0.9 * mat.mu_r * R * fa[-1, 0]
+    force, torque = series(frames, 1)
+    np.testing.assert_allclose(torque[load], ta[-1], rtol=1e-9, atol=1e-15)
+
+    moment = (series(frames, 2)[1][-1] - torque[-1]) / 2
+    normal = np.array([0.0, 1.0, 0.0])
+    assert np.linalg.norm(moment) == pytest.approx(np.linalg.norm(loaded), rel=1e-9)
+    assert abs(moment @ normal) < 1e-9 * np.linalg.norm(loaded)
+    turned = np.array([-loaded[1], loaded[0], loaded[2]])
+    bound = turn * (0.5 * math.pi / turn) ** 2 * np.linalg.norm(loaded)
+    assert np.linalg.norm(moment - turned) < bound
+    # no tangential load: the rotation is rigid, and the normal force is now along y
+    np.testing.assert_allclose(torque[-1], -moment, atol=1e-12 * np.linalg.norm(loaded))
+    np.testing.assert_allclose(force[-1], fa[-1, 0] * normal, atol=1e-9)
