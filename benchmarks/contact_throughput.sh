@@ -1,12 +1,14 @@
 #!/bin/sh
 # Pair-style cost per bead-step of hooke/ratio + linear vs stock hooke/stiffness + epsd2,
-# measured alternately on one settled packing in one serial run (see in.contact_throughput).
+# measured alternately (A B B A) on one settled packing in one serial run (in.contact_throughput).
+# The machine may be shared: the minimum over the runs of a model is its least disturbed cost,
+# so the script reports the ratio of the minima next to the ratio of the means.
 #   benchmarks/contact_throughput.sh [reps] [steps]
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 binary=${LIGGGHTS:-$here/../build/liggghts}
-reps=${1:-3}
-steps=${2:-5000}
+reps=${1:-4}
+steps=${2:-3000}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work"
@@ -19,13 +21,14 @@ awk -v steps="$steps" '
   model != "" && /^Pair  time/ {
     t = $5; ns = 1e9 * t / (steps * natoms)
     printf "%-24s rep %s  Pair %8.3f s  %7.2f ns/bead-step\n", model, rep, t, ns
-    sum[model] += ns; n[model]++; model = ""
+    sum[model] += ns; n[model]++
+    if (!(model in best) || ns < best[model]) best[model] = ns
+    model = ""
   }
   END {
-    r = sum["hooke/ratio+linear"] / n["hooke/ratio+linear"]
-    s = sum["hooke/stiffness+epsd2"] / n["hooke/stiffness+epsd2"]
-    printf "mean hooke/ratio+linear     %7.2f ns/bead-step\n", r
-    printf "mean hooke/stiffness+epsd2  %7.2f ns/bead-step\n", s
-    printf "throughput ratio (stock time / ours) %.3f\n", s / r
+    a = "hooke/ratio+linear"; b = "hooke/stiffness+epsd2"
+    printf "%-24s mean %7.2f  min %7.2f ns/bead-step (%d runs)\n", a, sum[a] / n[a], best[a], n[a]
+    printf "%-24s mean %7.2f  min %7.2f ns/bead-step (%d runs)\n", b, sum[b] / n[b], best[b], n[b]
+    printf "throughput ratio (stock time / ours): means %.3f, minima %.3f\n", (sum[b] / n[b]) / (sum[a] / n[a]), best[b] / best[a]
   }' log.bench
 grep -E "^ +Step|^ +[0-9]+ +[0-9]+ " log.bench | tail -n 1 | sed 's/^/last thermo: /'

@@ -90,7 +90,9 @@ namespace ContactModels
       dashpot_n(NULL),
       dashpot_t(NULL),
       limitForce(true),
-      effectiveMass(false)
+      effectiveMass(false),
+      last_m(0.0),
+      last_sqrt_m(0.0)
     {
     }
 
@@ -139,7 +141,13 @@ namespace ContactModels
 
       const double kn = k_n[itype][jtype];
       const double kt = k_t[itype][jtype];
-      const double sqrt_m = sqrt(m);
+      // beads of one size and density share m: reuse the last square root
+      if (m != last_m)
+      {
+        last_m = m;
+        last_sqrt_m = sqrt(m);
+      }
+      const double sqrt_m = last_sqrt_m;
       const double gamman = dashpot_n[itype][jtype]*sqrt_m;
 
       double Fn = kn*sidata.deltan - gamman*sidata.vn;
@@ -186,6 +194,8 @@ namespace ContactModels
     double ** dashpot_t;   // 2*dampingRatioTangential*sqrt(kt)
     bool limitForce;
     bool effectiveMass;
+    double last_m;
+    double last_sqrt_m;
   };
 }
 }

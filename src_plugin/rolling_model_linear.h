@@ -112,8 +112,10 @@ namespace ContactModels
         r_torque[0] -= rn*en[0];
         r_torque[1] -= rn*en[1];
         r_torque[2] -= rn*en[2];
-        const double mag2_new = vectorMag3DSquared(r_torque);
-        if (mag2_new > 0.0 && mag2_new != mag2_old)
+        // the factor sqrt(1/(1 - rn^2/|M|^2)) rounds to 1 when rn^2 < 2^-52*|M|^2 (a slowly
+        // turning contact, e.g. a settled packing): skip its division and sqrt then
+        const double mag2_new = mag2_old - rn*rn;
+        if (rn*rn > 2.2e-16*mag2_old && mag2_new > 0.0)
           vectorScalarMult3D(r_torque, sqrt(mag2_old/mag2_new));
 
         // rolling (tangential) part of the relative angular velocity

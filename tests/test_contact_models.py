@@ -203,8 +203,10 @@ def test_unoptimized_warning_control(run_deck):
 # --- bad input --------------------------------------------------------------------------------
 
 BAD_INPUT = {
-    "missing_rolling_friction": ("fix m6", None, r"coefficientRollingFriction"),
-    "missing_damping_ratio": ("fix m3", None, r"dampingRatioNormal"),
+    "missing_rolling_friction": ("fix m6", None, r"Could not locate .* for coefficientRollingFriction "
+                                 r"as requested by rolling_friction linear"),
+    "missing_damping_ratio": ("fix m3", None, r"Could not locate .* for dampingRatioNormal "
+                              r"as requested by model hooke/ratio"),
     "negative_kn": ("fix m1", "fix m1 all property/global kn peratomtypepair 1 -1e6",
                     r"kn has -1e\+06 for atom types 1 1; the valid range is kn > 0 \(N/m\)"),
     "zero_kn": ("fix m1", "fix m1 all property/global kn peratomtypepair 1 0",
