@@ -362,3 +362,44 @@ def test_rolling_history_follows_a_rotating_contact(run_deck):
     # no tangential load: the rotation is rigid, and the normal force is now along y
     np.testing.assert_allclose(torque[-1], -moment, atol=1e-12 * np.linalg.norm(loaded))
     np.testing.assert_allclose(force[-1], fa[-1, 0] * normal, atol=1e-9)
+
+
+ISSUE_SNIPPET = """\
+units si
+atom_style hybrid granular molecular
+atom_modify map array
+boundary f f f
+newton off
+communicate single vel yes
+region box block -0.01 0.01 -0.01 0.01 -0.01 0.01 units box
+create_box 1 box
+neighbor 0.0005 bin
+neigh_modify delay 0
+pair_style gran model hooke/ratio tangential history rolling_friction linear
+pair_coeff * *
+fix m1 all property/global kn peratomtypepair 1 1e6
+fix m2 all property/global kt peratomtypepair 1 1e6
+fix m3 all property/global dampingRatioNormal peratomtypepair 1 0.2
+fix m4 all property/global dampingRatioTangential peratomtypepair 1 0.2
+fix m5 all property/global coefficientFriction peratomtypepair 1 0.5
+fix m6 all property/global coefficientRollingFriction peratomtypepair 1 0.5
+fix wall all wall/gran model hooke/ratio tangential history rolling_friction linear primitive type 1 zplane 0.0
+"""
+
+
+def test_issue_snippet_runs_as_written(run_deck):
+    """The contact lines of issue 3, verbatim, with the atom style for chains."""
+    on_wall = Bead(x=(0.0, 0.0, R - 1e-5), v=(0.003, 0.0, 0.0))
+    on_top = Bead(x=(0.0, 0.0, R - 1e-5 + D - 1e-6), v=(0.0, 0.0, -0.01), omega=(0.0, 4.0, 0.0))
+    nsteps = 50
+    deck = ISSUE_SNIPPET + bead_lines([on_wall, on_top]) + f"timestep {DT!r}\n" \
+        + "dump d all custom 1 dump.forces id fx fy fz tqx tqy tqz\n" \
+        + 'dump_modify d sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g"\n' + f"run {nsteps}\n"
+    frames, output = run_forces(run_deck, deck, "snippet")
+    assert "unoptimized" not in output
+    pair_f, pair_t_top, pair_t_wall = contact_series(SEED, on_top, on_wall, nsteps, DT)
+    wall_f, wall_t, _ = contact_series(SEED, on_wall, None, nsteps, DT)
+    assert_matches(series(frames, 2)[0], pair_f, 10.0)
+    assert_matches(series(frames, 2)[1], pair_t_top, 1e-3)
+    assert_matches(series(frames, 1)[0], wall_f - pair_f, 10.0)
+    assert_matches(series(frames, 1)[1], wall_t + pair_t_wall, 1e-2)
