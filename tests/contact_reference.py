@@ -11,7 +11,7 @@ same at every step and the history grows by one increment per step. Step 0 is LI
 (`run` prints it before any increment), where the history is not advanced.
 """
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd

@@ -202,37 +202,32 @@ def test_unoptimized_warning_control(run_deck):
 
 # --- bad input --------------------------------------------------------------------------------
 
+# case: (fix ID, replacement value or None to leave the fix out, expected error)
 BAD_INPUT = {
-    "missing_rolling_friction": ("fix m6", None, r"Could not locate .* for coefficientRollingFriction "
+    "missing_rolling_friction": ("m6", None, r"Could not locate .* for coefficientRollingFriction "
                                  r"as requested by rolling_friction linear"),
-    "missing_damping_ratio": ("fix m3", None, r"Could not locate .* for dampingRatioNormal "
+    "missing_damping_ratio": ("m3", None, r"Could not locate .* for dampingRatioNormal "
                               r"as requested by model hooke/ratio"),
-    "negative_kn": ("fix m1", "fix m1 all property/global kn peratomtypepair 1 -1e6",
-                    r"kn has -1e\+06 for atom types 1 1; the valid range is kn > 0 \(N/m\)"),
-    "zero_kn": ("fix m1", "fix m1 all property/global kn peratomtypepair 1 0",
-                r"kn has 0 .*kn > 0"),
-    "negative_kt": ("fix m2", "fix m2 all property/global kt peratomtypepair 1 -5",
-                    r"kt has -5 .*kt >= 0 \(N/m\)"),
-    "negative_damping_ratio": ("fix m3", "fix m3 all property/global dampingRatioNormal peratomtypepair 1 -0.2",
-                               r"dampingRatioNormal has -0.2 .*\[0, 1\]"),
-    "damping_ratio_above_one": ("fix m4", "fix m4 all property/global dampingRatioTangential peratomtypepair 1 1.5",
-                                r"dampingRatioTangential has 1.5 .*\[0, 1\]"),
-    "negative_rolling_friction": ("fix m6", "fix m6 all property/global coefficientRollingFriction peratomtypepair 1 -0.1",
-                                  r"coefficientRollingFriction has -0.1 .*>= 0"),
+    "negative_kn": ("m1", "-1e6", r"kn has -1e\+06 for atom types 1 1; the valid range is kn > 0 \(N/m\)"),
+    "zero_kn": ("m1", "0", r"kn has 0 .*kn > 0"),
+    "negative_kt": ("m2", "-5", r"kt has -5 .*kt >= 0 \(N/m\)"),
+    "negative_damping_ratio": ("m3", "-0.2", r"dampingRatioNormal has -0.2 .*\[0, 1\]"),
+    "damping_ratio_above_one": ("m4", "1.5", r"dampingRatioTangential has 1.5 .*\[0, 1\]"),
+    "negative_rolling_friction": ("m6", "-0.1", r"coefficientRollingFriction has -0.1 .*>= 0"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(BAD_INPUT))
 @pytest.mark.parametrize("wall", [False, True], ids=["pair", "wall"])
 def test_bad_input_is_a_clear_error(run_deck, case, wall):
-    prefix, replacement, pattern = BAD_INPUT[case]
+    fix_id, value, pattern = BAD_INPUT[case]
     lines = []
     for line in material_fixes(SEED).splitlines():
-        if line.startswith(prefix + " "):
-            if replacement:
-                lines.append(replacement)
-        else:
+        words = line.split()
+        if words[1] != fix_id:
             lines.append(line)
+        elif value is not None:
+            lines.append(" ".join(words[:-1] + [value]))
     model = "model hooke/ratio tangential history rolling_friction linear"
     deck = HEADER + "\n".join(lines) + "\n" + bead_lines([Bead(x=(0.0, 0.0, R - 1e-6))])
     if wall:
@@ -298,8 +293,9 @@ def test_restart_preserves_contact_and_rolling_history(run_deck):
     # given again, and its contact history comes back from the restart file
     second = run_deck("read_restart contacts.restart\nnewton off\nneigh_modify delay 0\n"
                       f"communicate single vel yes\ntimestep {DT!r}\n" + material_fixes(mat)
-                      + f"pair_style gran {model} {settings}\npair_coeff * *\n" + wall + "fix gravi free gravity 9.81 vector 0.0 0.0 -1.0\n"
-                      "fix integr free nve/sphere\n" + RESTART_DUMP.format(every=half)
+                      + f"pair_style gran {model} {settings}\npair_coeff * *\n" + wall
+                      + "fix gravi free gravity 9.81 vector 0.0 0.0 -1.0\nfix integr free nve/sphere\n"
+                      + RESTART_DUMP.format(every=half)
                       + f"run {half}\n", subdir="split")
     assert "unoptimized" not in first.output + second.output
     expected = read_dump(whole.workdir / "dump.forces")[2 * half]
