@@ -399,3 +399,27 @@ def test_issue_snippet_runs_as_written(run_deck):
     assert_matches(series(frames, 2)[1], pair_t_top, 1e-3)
     assert_matches(series(frames, 1)[0], wall_f - pair_f, 10.0)
     assert_matches(series(frames, 1)[1], wall_t + pair_t_wall, 1e-2)
+
+
+def test_contact_across_two_ranks_matches_reference(run_deck):
+    """A contact whose beads sit on different MPI ranks (the box splits at x = 0): each rank
+    holds the pair with a ghost partner (newton off) and must give the reference history."""
+    mat = Material(mu=0.3, mu_r=0.2)
+    n = np.array([0.9, 0.3, -0.2])
+    n /= np.linalg.norm(n)
+    half = 0.5 * (D - 2e-6) * n
+    a = Bead(x=tuple(half), v=(-0.006, 0.06, 0.03), omega=(3.0, -16.0, 12.0))
+    b = Bead(x=tuple(-half), v=(0.001, -0.001, 0.0), omega=(-2.0, 1.0, 4.0))
+    nsteps = 400
+    deck = fixed_geometry_deck(mat, [a, b], nsteps=nsteps).replace(
+        "region box", "processors 2 1 1\nregion box")
+    run = run_deck(deck, nprocs=2, subdir="np2")
+    assert "on 2 procs" in run.output
+    frames = read_dump(run.workdir / "dump.forces")
+    fa, ta, tb = contact_series(mat, a, b, nsteps, DT)
+    # sliding by the end of the run
+    assert np.linalg.norm(fa[-1] - (fa[-1] @ n) * n) == pytest.approx(mat.mu * (fa[-1] @ n))
+    assert_matches(series(frames, 1)[0], fa, 2.0)
+    assert_matches(series(frames, 1)[1], ta, 1e-3)
+    assert_matches(series(frames, 2)[0], -fa, 2.0)
+    assert_matches(series(frames, 2)[1], tb, 1e-3)
