@@ -29,7 +29,7 @@ INPUTS = REPO_ROOT / "inputs"
 PROTOCOLS = ("lift", "pour")
 DIAMETER = 2e-3         # d0 (m)
 DENSITY = 7850.0        # steel (kg/m^3)
-BUILD_PACKING = 0.25    # volume fraction at which the builder grows the chains
+BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it reaches ~0.12)
 
 
 @dataclass(frozen=True)
@@ -47,11 +47,11 @@ class Preset:
 
 
 PRESETS = {
-    "quick": Preset("quick", n_beads=480, container_radius=0.006, kn=1e5, dt=2.5e-6,
-                    lift_speed=0.1, max_settle_time=0.3, max_rest_time=0.4, dump_time=0.05),
-    "default": Preset("default", n_beads=2400, container_radius=0.012, kn=1e5, dt=2.5e-6,
+    "quick": Preset("quick", n_beads=480, container_radius=0.008, kn=1e5, dt=2.5e-6,
+                    lift_speed=0.1, max_settle_time=0.4, max_rest_time=0.4, dump_time=0.05),
+    "default": Preset("default", n_beads=2400, container_radius=0.015, kn=1e5, dt=2.5e-6,
                       lift_speed=0.05, max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
-    "paper": Preset("paper", n_beads=40000, container_radius=0.03, kn=1e6, dt=8e-7,
+    "paper": Preset("paper", n_beads=40000, container_radius=0.04, kn=1e6, dt=8e-7,
                     lift_speed=0.02, max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
 }
 

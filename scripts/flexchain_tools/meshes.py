@@ -3,6 +3,8 @@
 All are surfaces of revolution about the z axis, built from `segments` facets around; the
 walls of the decks read them with `fix mesh/surface`.
 """
+import math
+
 import numpy as np
 
 from flexchain_tools.atomic import write_text_atomic
@@ -13,17 +15,27 @@ def _ring(radius, z, segments):
     return np.column_stack([radius * np.cos(angle), radius * np.sin(angle), np.full(segments, z)])
 
 
-def frustum(r_bottom, r_top, z_bottom, z_top, segments=72):
-    """The open side surface between two coaxial rings: a tube if the radii are equal."""
+def frustum(r_bottom, r_top, z_bottom, z_top, segments=72, aspect=3.0):
+    """The open side surface between two coaxial rings: a tube if the radii are equal.
+
+    It is cut into rings of quads no taller than `aspect` times their width, so that no
+    triangle has an angle below atan(1/aspect) (18 deg): LIGGGHTS refuses elements whose
+    smallest angle is below the mesh's curvature setting (the decks use 6 deg, above the
+    360/72 = 5 deg between neighbouring facets)."""
     if min(r_bottom, r_top) < 0 or max(r_bottom, r_top) == 0 or z_top <= z_bottom:
         raise ValueError("a frustum needs radii >= 0 (not both 0) and z_top > z_bottom")
-    bottom = _ring(r_bottom, z_bottom, segments)
-    top = _ring(r_top, z_top, segments)
+    width = 2 * math.pi * min(r_bottom, r_top) / segments or 2 * math.pi * max(r_bottom, r_top) / segments
+    slant = math.hypot(r_top - r_bottom, z_top - z_bottom)
+    n_rings = max(1, math.ceil(slant / (aspect * width)))
+    levels = np.linspace(0.0, 1.0, n_rings + 1)
+    rings = [_ring(r_bottom + f * (r_top - r_bottom), z_bottom + f * (z_top - z_bottom), segments)
+             for f in levels]
     triangles = []
-    for k in range(segments):
-        n = (k + 1) % segments
-        triangles.append([bottom[k], bottom[n], top[n]])
-        triangles.append([bottom[k], top[n], top[k]])
+    for lower, upper in zip(rings[:-1], rings[1:]):
+        for k in range(segments):
+            n = (k + 1) % segments
+            triangles.append([lower[k], lower[n], upper[n]])
+            triangles.append([lower[k], upper[n], upper[k]])
     return np.array(triangles)
 
 
