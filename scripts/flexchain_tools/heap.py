@@ -47,8 +47,8 @@ class Preset:
 
 
 PRESETS = {
-    "quick": Preset("quick", n_beads=480, container_radius=0.008, kn=1e5, dt=2.5e-6,
-                    lift_speed=0.1, max_settle_time=0.4, max_rest_time=0.4, dump_time=0.05),
+    "quick": Preset("quick", n_beads=720, container_radius=0.009, kn=1e5, dt=2.5e-6,
+                    lift_speed=0.15, max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
     "default": Preset("default", n_beads=2400, container_radius=0.015, kn=1e5, dt=2.5e-6,
                       lift_speed=0.05, max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
     "paper": Preset("paper", n_beads=40000, container_radius=0.04, kn=1e6, dt=8e-7,
@@ -105,7 +105,8 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     if case.protocol == "lift":
         meshes.write_stl(run_dir / "cylinder.stl",
                          meshes.frustum(radius, radius, 0.0, tube_height), "cylinder")
-        variables.update(cylinder_mesh="cylinder.stl", lift_speed=p.lift_speed,
+        variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
+                         lift_speed=p.lift_speed,
                          max_settle_time=p.max_settle_time, max_rest_time=p.max_rest_time)
         z_range = (-0.005, 2 * tube_height + 2 * DIAMETER)
         max_time = p.max_settle_time + tube_height / p.lift_speed + p.max_rest_time

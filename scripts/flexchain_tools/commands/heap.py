@@ -3,6 +3,7 @@ import json
 from pathlib import Path
 
 from flexchain_tools.heap import INPUTS, PRESETS, PROTOCOLS, HeapCase, create_run_folder, run_heap
+from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT
 
 
@@ -47,6 +48,8 @@ def default_out(protocol, chain_length, mu, preset) -> Path:
 
 
 def run(args, extra):
+    if args.nprocs < 1:
+        raise UserError(f"--np must be at least 1, got {args.nprocs}")
     case = HeapCase(args.protocol, args.chain_length, args.mu, PRESETS[args.preset], args.seed)
     out = args.out or default_out(args.protocol, args.chain_length, args.mu, args.preset)
     if args.prepare_only:
