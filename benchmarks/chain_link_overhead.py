@@ -1,4 +1,5 @@
-"""Cost of bond_style chain/link on chains of 24 beads against the same beads unlinked.
+"""Cost of bond_style chain/link (and of chain/link + angle_style chain/flex, case "chain") on
+chains of 24 beads against the same beads unlinked.
 
 Both cases use the same positions, atom style (hybrid granular molecular), contact model
 (stock hooke/stiffness + tangential history), floor, gravity, time step and step count; the
@@ -58,16 +59,20 @@ run            {steps}
 BONDS = {
     "linked": "bond_style     chain/link\nbond_coeff     1 50.0 5.0e5 0.001 2.0e6",
     "unlinked": "",
+    # links plus the flex stop: the chains are straight, so every angle is free (theta = 180 deg
+    # above theta0), the common case in a heap; only the cheap cos(theta) test runs
+    "chain": ("bond_style     chain/link\nbond_coeff     1 50.0 5.0e5 0.001 2.0e6\n"
+              "angle_style    chain/flex\nangle_coeff    1 10.0 140.0"),
     # the same links as stiff harmonic springs at their present length, a stock yardstick
     "harmonic": f"bond_style     harmonic\nbond_coeff     1 2.5e5 {LINK!r}",
 }
 
 
-def write_chains(path, chains, linked):
+def write_chains(path, chains, linked, angled=False):
     """`chains` straight chains of 24 beads along x, stacked in a rows x layers block."""
     rows = int(round(chains ** 0.5))
     layers = -(-chains // rows)
-    atoms, bonds = [], []
+    atoms, bonds, angles = [], [], []
     for c in range(chains):
         y = (c % rows) * ROW
         z = 0.5 * D0 + (c // rows) * ROW
@@ -75,13 +80,19 @@ def write_chains(path, chains, linked):
             atoms.append(f"{len(atoms) + 1} 1 {k * LINK!r} {y!r} {z!r} {D0!r} 7850.0 {c + 1}")
             if linked and k > 0:
                 bonds.append(f"{len(bonds) + 1} 1 {len(atoms) - 1} {len(atoms)}")
+            if angled and k > 1:
+                n = len(atoms)
+                angles.append(f"{len(angles) + 1} 1 {n - 2} {n - 1} {n}")
     lo, hi = -0.01, BEADS * LINK + 0.01
     text = [f"chains of {BEADS}, linked={linked}", "", f"{len(atoms)} atoms",
-            f"{len(bonds)} bonds", "1 atom types", "1 bond types", "",
+            f"{len(bonds)} bonds", f"{len(angles)} angles", "1 atom types", "1 bond types",
+            "1 angle types", "",
             f"{lo} {hi} xlo xhi", f"-0.01 {rows * ROW + 0.01} ylo yhi",
             f"-0.001 {layers * ROW + 0.02} zlo zhi", "", "Atoms", "", *atoms]
     if bonds:
         text += ["", "Bonds", "", *bonds]
+    if angles:
+        text += ["", "Angles", "", *angles]
     Path(path).write_text("\n".join(text) + "\n")
     return len(atoms)
 
@@ -113,14 +124,15 @@ def main(argv=None):
                         help="also time stock bond_style harmonic on the same links")
     args = parser.parse_args(argv)
 
-    names = ["linked", "unlinked"] + (["harmonic"] if args.harmonic else [])
+    names = ["linked", "unlinked", "chain"] + (["harmonic"] if args.harmonic else [])
     wall = {name: [] for name in names}
     cpu = {name: [] for name in names}
     sections = {}
     with tempfile.TemporaryDirectory(prefix="chain-link-bench-") as tmp:
         tmp = Path(tmp)
         for name in names:
-            nbeads = write_chains(tmp / f"data.{name}", args.chains, name != "unlinked")
+            nbeads = write_chains(tmp / f"data.{name}", args.chains, name != "unlinked",
+                                  angled=name == "chain")
             (tmp / f"in.{name}").write_text(
                 DECK.format(data=f"data.{name}", bond=BONDS[name], steps=args.steps))
         for _ in range(args.repeats):

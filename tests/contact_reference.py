@@ -14,7 +14,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
+
+from flexchain_tools.dump import read_snapshots as read_dump  # {step: frame by id}
 
 
 def bead_mass(diameter, density):
@@ -212,26 +213,6 @@ def fixed_geometry_deck(mat, beads, wall=False, nsteps=0, dt=1e-7, rolling="line
     text += extra
     text += f"timestep {dt!r}\n" + DUMP.format(every=1) + f"run {nsteps}\n"
     return text
-
-
-def read_dump(path):
-    """A LIGGGHTS custom dump as {step: DataFrame indexed by atom id}."""
-    frames = {}
-    lines = path.read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: TIMESTEP"):
-            step = int(lines[i + 1])
-            natoms = int(lines[i + 3])
-            columns = lines[i + 8].split()[2:]
-            rows = [line.split() for line in lines[i + 9:i + 9 + natoms]]
-            frame = pd.DataFrame(rows, columns=columns).astype(float)
-            frame["id"] = frame["id"].astype(int)
-            frames[step] = frame.set_index("id")
-            i += 9 + natoms
-        else:
-            i += 1
-    return frames
 
 
 def series(frames, atom_id):

@@ -9,7 +9,8 @@ two agree only if both are right.
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
+
+from flexchain_tools.dump import read_snapshots as read_dump  # {step: frame by id}
 
 DIAMETER = 0.002          # m, the seed's d0
 DENSITY = 7850.0          # kg/m^3, steel
@@ -178,26 +179,6 @@ dump_modify    d sort id format "{fmt}"
 print          "EANGLE ${{e}}"
 {after_run}
 """
-
-
-def read_dump(path):
-    """Every snapshot of a LAMMPS text dump, as DataFrames indexed by atom id, keyed by step."""
-    frames = {}
-    lines = Path(path).read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: TIMESTEP"):
-            step = int(lines[i + 1])
-            natoms = int(lines[i + 3])
-            columns = lines[i + 8].split()[2:]
-            rows = [line.split() for line in lines[i + 9:i + 9 + natoms]]
-            frame = pd.DataFrame(rows, columns=columns).astype(float)
-            frame["id"] = frame["id"].astype(int)
-            frames[step] = frame.set_index("id").sort_index()
-            i += 9 + natoms
-        else:
-            i += 1
-    return frames
 
 
 def vectors(frame, ids, prefix):

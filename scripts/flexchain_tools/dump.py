@@ -130,6 +130,16 @@ def read_snapshot(path, step=None, require=("id", "x", "y", "z")) -> Snapshot:
                                   + steps[max(5, len(steps) - 5):]))
             raise DumpError(f"{path} has no snapshot at step {step}; its steps are {shown}")
         entry = matches[-1]
+    return Snapshot(entry.step, entry.box, _read_atoms(path, entry, require))
+
+
+def read_snapshots(path, require=("id",)) -> dict:
+    """Every snapshot of a text dump: {step: DataFrame indexed by atom id}, in file order."""
+    path = Path(path)
+    return {entry.step: _read_atoms(path, entry, require) for entry in index_dump(path)}
+
+
+def _read_atoms(path, entry, require) -> pd.DataFrame:
     required = ["id", *[name for name in require if name != "id"]]
     missing = [name for name in required if name not in entry.columns]
     if missing:
@@ -155,5 +165,5 @@ def read_snapshot(path, step=None, require=("id", "x", "y", "z")) -> Snapshot:
                         f"(line {entry.line + bad}); the file may be truncated or corrupt")
     if atoms["id"].duplicated().any():
         raise DumpError(f"{path}: step {entry.step} lists an atom id twice")
-    atoms = atoms.set_index("id").sort_index()
-    return Snapshot(entry.step, entry.box, atoms)
+    return atoms.set_index("id").sort_index()
+

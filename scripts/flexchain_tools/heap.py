@@ -15,7 +15,7 @@ import shutil
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from flexchain_tools import meshes
@@ -54,6 +54,16 @@ PRESETS = {
     "paper": Preset("paper", n_beads=40000, container_radius=0.04, kn=1e6, dt=8e-7,
                     lift_speed=0.02, max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
 }
+
+
+def with_stiffness(preset: Preset, kn: float) -> Preset:
+    """The preset at another contact stiffness k_n = k_s (also the links' k_nt2 and k_c), with
+    the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead."""
+    if not kn > 0:
+        raise UserError(f"--kn must be positive (N/m), got {kn}")
+    mass = DENSITY * math.pi * DIAMETER**3 / 6
+    dt = float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
+    return replace(preset, kn=kn, dt=dt)
 
 
 @dataclass(frozen=True)

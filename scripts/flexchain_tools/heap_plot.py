@@ -5,6 +5,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
 import numpy as np  # noqa: E402
 
 from flexchain_tools.atomic import atomic_path  # noqa: E402
@@ -21,10 +22,24 @@ def plot_heap(frame, measurement, path, title=None):
     z = (frame["z"].to_numpy(float) - m.base_z) * 1e3
     colour_by = "mol" if "mol" in frame.columns else ("type" if "type" in frame.columns else None)
     colours = (frame[colour_by].to_numpy() % 20) if colour_by else "tab:blue"
-    # Draw the far beads first, so that the near half (y > y_c) covers them as in a photograph.
+    # Beads as discs of their own size; the far ones first, so that the near half (y > y_c)
+    # covers them as in a photograph.
     order = np.argsort(frame["y"].to_numpy(float))
-    side.scatter(x[order], z[order], s=6, c=colours if colour_by is None else colours[order],
-                 cmap="tab20", vmin=0, vmax=19, linewidths=0)
+    radius = frame["radius"].to_numpy(float) if "radius" in frame.columns else \
+        np.full(len(frame), m.diameter / 2)
+    diameters = 2e3 * radius[order]
+    beads = EllipseCollection(diameters, diameters, np.zeros(len(order)), units="xy",
+                              offsets=np.column_stack([x[order], z[order]]),
+                              offset_transform=side.transData, linewidths=0.2,
+                              edgecolors="0.3")
+    if colour_by:
+        beads.set_array(colours[order])
+        beads.set_cmap("tab20")
+        beads.set_clim(0, 19)
+    else:
+        beads.set_facecolor("tab:blue")
+    side.add_collection(beads)
+    side.autoscale_view()
     side.set_xlabel("x - x_axis (mm)")
     side.set_ylabel("height above base (mm)")
     side.set_aspect("equal")
@@ -46,8 +61,10 @@ def plot_heap(frame, measurement, path, title=None):
 
     if m.status == HEAP:
         slope = math.tan(math.radians(m.angle_deg))
+        # the fitted flank from the heap's height down to the base
+        r_top = max(0.0, m.base_radius_m - (m.height_m - m.diameter / 2) / slope)
         for sign in (-1, 1):
-            r = np.array([0.0, m.base_radius_m])
+            r = np.array([r_top, m.base_radius_m])
             side.plot(sign * r * 1e3, (m.diameter / 2 + (m.base_radius_m - r) * slope) * 1e3,
                       "k--", lw=1.5)
         headline = (f"angle of repose {m.angle_deg:.1f} ± {m.angle_std_deg:.1f} deg, "

@@ -2,7 +2,8 @@
 import json
 from pathlib import Path
 
-from flexchain_tools.heap import INPUTS, PRESETS, PROTOCOLS, HeapCase, create_run_folder, run_heap
+from flexchain_tools.heap import (INPUTS, PRESETS, PROTOCOLS, HeapCase, create_run_folder,
+                                  run_heap, with_stiffness)
 from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT
 
@@ -20,6 +21,9 @@ def add_case_options(parser, many=False):
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (about a minute), default (a few thousand beads, minutes), "
                              "paper (the seed's stiffness, for a cluster); see docs/heaps.md")
+    parser.add_argument("--kn", type=float, metavar="N_PER_M",
+                        help="contact stiffness k_n = k_s (and the links' k_nt2, k_c) instead of "
+                             "the preset's; the time step follows as 0.2*sqrt(m/(2 k_n))")
     parser.add_argument("--seed", type=int, default=1, help="seed of the chain builder")
     parser.add_argument("--np", type=int, default=2, dest="nprocs",
                         help="MPI ranks (default 2)")
@@ -32,7 +36,7 @@ def register(subparsers):
                     "of repose of the heap at rest and write summary.json in the run folder.")
     add_case_options(parser)
     parser.add_argument("--out", type=Path,
-                        help="run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset>)")
+                        help="run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset>[-kn<kn>])")
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--force", action="store_true", help="replace an existing run folder")
     mode.add_argument("--resume", action="store_true",
@@ -43,15 +47,19 @@ def register(subparsers):
     parser.set_defaults(func=run)
 
 
-def default_out(protocol, chain_length, mu, preset) -> Path:
-    return REPO_ROOT / "runs" / f"heap-{protocol}-M{chain_length}-mu{mu:g}-{preset}"
+def default_out(case) -> Path:
+    name = f"heap-{case.protocol}-M{case.chain_length}-mu{case.mu:g}-{case.preset.name}"
+    if case.preset != PRESETS[case.preset.name]:
+        name += f"-kn{case.preset.kn:g}"
+    return REPO_ROOT / "runs" / name
 
 
 def run(args, extra):
     if args.nprocs < 1:
         raise UserError(f"--np must be at least 1, got {args.nprocs}")
-    case = HeapCase(args.protocol, args.chain_length, args.mu, PRESETS[args.preset], args.seed)
-    out = args.out or default_out(args.protocol, args.chain_length, args.mu, args.preset)
+    preset = PRESETS[args.preset] if args.kn is None else with_stiffness(PRESETS[args.preset], args.kn)
+    case = HeapCase(args.protocol, args.chain_length, args.mu, preset, args.seed)
+    out = args.out or default_out(case)
     if args.prepare_only:
         create_run_folder(case, out, force=args.force)
         print(f"prepared {out}; run it with:")

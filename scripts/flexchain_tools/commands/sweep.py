@@ -3,7 +3,7 @@ from pathlib import Path
 
 from flexchain_tools.commands.heap import add_case_options
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import PRESETS, HeapCase
+from flexchain_tools.heap import PRESETS, HeapCase, with_stiffness
 from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.sweep import run_sweep, write_results
 
@@ -23,7 +23,8 @@ def register(subparsers):
 def run(args, extra):
     if args.nprocs < 1:
         raise UserError(f"--np must be at least 1, got {args.nprocs}")
-    cases = [HeapCase(args.protocol, m, mu, PRESETS[args.preset], args.seed)
+    preset = PRESETS[args.preset] if args.kn is None else with_stiffness(PRESETS[args.preset], args.kn)
+    cases = [HeapCase(args.protocol, m, mu, preset, args.seed)
              for m in args.chain_length for mu in args.mu]
     for case in cases:
         case.validate()
