@@ -121,10 +121,14 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         z_range = (-0.005, 2 * tube_height + 2 * DIAMETER)
         max_time = p.max_settle_time + tube_height / p.lift_speed + p.max_rest_time
     else:
-        # A hopper tube above a 60-degree funnel whose orifice is wide enough for chains to
-        # flow (at least 6 bead diameters); the disk has twice the hopper's radius.
-        orifice = max(6 * DIAMETER, 0.4 * radius)
-        funnel_bottom = 0.5 * settled_height + 4 * DIAMETER
+        # A hopper tube above a 60-degree funnel whose orifice (radius 0.75 R) lets chains
+        # flow: an orifice of radius 0.4 R (R = 9 mm) jammed chains of 12 beads; the disk has
+        # twice the hopper's radius.
+        orifice = 0.75 * radius
+        # The orifice must clear the heap: a cone of the bulk volume with a 60-degree flank
+        # (steeper than any heap here) is this high.
+        r60 = (3 * bulk / (math.pi * math.tan(math.radians(60)))) ** (1 / 3)
+        funnel_bottom = r60 * math.tan(math.radians(60)) + 4 * DIAMETER
         funnel_top = funnel_bottom + (radius - orifice) * math.tan(math.radians(60))
         chains.positions[..., 2] += funnel_top
         hopper_top = funnel_top + tube_height
@@ -136,9 +140,9 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         catch_z = -4 * DIAMETER
         variables.update(hopper_mesh="hopper.stl", funnel_mesh="funnel.stl",
                          disk_mesh="disk.stl", catch_z=catch_z,
-                         max_pour_time=p.max_settle_time + p.max_rest_time)
+                         max_pour_time=p.max_settle_time + p.max_rest_time + 0.5)
         z_range = (catch_z - DIAMETER, hopper_top + 2 * DIAMETER)
-        max_time = p.max_settle_time + p.max_rest_time
+        max_time = p.max_settle_time + p.max_rest_time + 0.5
     domain = [[-reach, reach], [-reach, reach], list(z_range)]
     write_data_file(chains, run_dir / "chains.data", domain=domain)
     return {"variables": {k: str(v) for k, v in variables.items()},
