@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from flexchain_tools.heap import resume_points
+from flexchain_tools.heap import PRESETS, resume_points
 from flexchain_tools.liggghts import REPO_ROOT
 
 
@@ -35,7 +35,7 @@ def test_quick_heap_runs_end_to_end_on_two_ranks(quick_heap):
     outputs = summary["outputs"]
     assert outputs["status"] == "heap"
     assert 10.0 < outputs["angle_of_repose_deg"] < 70.0
-    assert outputs["n_beads"] == 480
+    assert outputs["n_beads"] == PRESETS["quick"].n_beads
     assert summary["liggghts_version"].startswith("LIGGGHTS-PUBLIC 3.8.0")
     assert set(summary["timings"]) >= {"build_chains_s", "liggghts_s", "analysis_s", "total_s"}
     assert f"angle of repose {outputs['angle_of_repose_deg']:.1f}" in result.stdout
@@ -92,7 +92,7 @@ def test_resume_with_other_options_is_refused(quick_heap):
 @pytest.mark.parametrize("args, message", [
     (["--chain-length", 0], "--chain-length M must be an integer >= 1, got 0"),
     (["--mu", -0.1], "--mu must lie in [0, 10], got -0.1"),
-    (["--chain-length", 500], "fewer than one chain of 500"),
+    (["--chain-length", 1000], "fewer than one chain of 1000"),
     (["--np", 0], "--np must be at least 1, got 0"),
 ])
 def test_bad_heap_options_are_clear_errors(tmp_path, args, message):
