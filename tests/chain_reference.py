@@ -5,6 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
+
+from flexchain_tools.liggghts import LiggghtsError, run_liggghts
 
 STEEL = 7850.0      # kg/m^3
 D0 = 2.0e-3         # m, the seed's bead diameter
@@ -232,20 +235,11 @@ def dump_links(workdir):
 
 
 def run_failing(workdir, deck_text, nprocs=1, binary=None):
-    """Run a deck that must fail; return the ERROR line(s). The output is decoded leniently:
-    an MPI abort on several ranks (and stock LIGGGHTS's error tip, see patches/) can add bytes
-    that are not UTF-8 after the ERROR line."""
-    import subprocess
-
-    from flexchain_tools.liggghts import liggghts_command
-
+    """Run a deck that must fail; return its ERROR line(s)."""
     workdir = Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
     (workdir / "in.deck").write_text(deck_text)
-    command = liggghts_command(workdir / "in.deck", nprocs=nprocs, binary=binary)
-    result = subprocess.run(command, cwd=workdir, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, timeout=120)
-    output = result.stdout.decode("utf-8", errors="replace")
-    errors = [line for line in output.splitlines() if line.startswith("ERROR")]
-    assert result.returncode != 0 and errors, f"the deck did not fail:\n{output[-2000:]}"
-    return "\n".join(errors)
+    with pytest.raises(LiggghtsError) as failure:
+        run_liggghts(workdir / "in.deck", workdir, nprocs=nprocs, binary=binary, timeout=120)
+    return "\n".join(line for line in failure.value.output.splitlines()
+                     if line.startswith("ERROR"))

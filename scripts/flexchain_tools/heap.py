@@ -224,7 +224,8 @@ def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_na
     progress = Progress(max_steps)
     output = []
     with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                          stdin=subprocess.DEVNULL, text=True, bufsize=1) as process:
+                          stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
+                          bufsize=1) as process:
         for line in process.stdout:
             output.append(line)
             progress.feed(line)

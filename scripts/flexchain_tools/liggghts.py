@@ -53,8 +53,10 @@ def run_liggghts(input_file, workdir, nprocs=1, variables=None, log_file="log.li
         raise UserError(f"{binary} does not exist: build it with `scripts/flexchain test` "
                         "or `cmake -S . -B build && cmake --build build`")
     command = liggghts_command(input_file, nprocs, variables, log_file, binary)
+    # Decoded leniently: an MPI abort on several ranks can add bytes that are not UTF-8.
     result = subprocess.run(command, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL, text=True, timeout=timeout)
+                            stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
+                            timeout=timeout)
     output = result.stdout
     error = re.search(r"^ERROR.*$", output, re.MULTILINE)
     if result.returncode != 0 or error:
