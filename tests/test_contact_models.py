@@ -360,17 +360,7 @@ def test_rolling_history_follows_a_rotating_contact(run_deck):
     np.testing.assert_allclose(force[-1], fa[-1, 0] * normal, atol=1e-9)
 
 
-ISSUE_SNIPPET = """\
-units si
-atom_style hybrid granular molecular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-region box block -0.01 0.01 -0.01 0.01 -0.01 0.01 units box
-create_box 1 box
-neighbor 0.0005 bin
-neigh_modify delay 0
+ISSUE_SNIPPET = HEADER.replace("atom_style granular", "atom_style hybrid granular molecular") + """\
 pair_style gran model hooke/ratio tangential history rolling_friction linear
 pair_coeff * *
 fix m1 all property/global kn peratomtypepair 1 1e6

@@ -106,7 +106,6 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     # The material settles to a bulk volume fraction of about 0.5. As a cone with a 15-degree
     # flank (flatter than any heap here) it would reach r15; the domain leaves room beyond it.
     bulk = volume / 0.5
-    settled_height = bulk / (math.pi * radius**2)
     r15 = (3 * bulk / (math.pi * math.tan(math.radians(15)))) ** (1 / 3)
     reach = 1.5 * max(radius, r15) + 5 * DIAMETER
     variables = {"inputs": INPUTS, "settings": INPUTS / "model.settings",

@@ -24,7 +24,7 @@ def frustum(r_bottom, r_top, z_bottom, z_top, segments=72, aspect=3.0):
     360/72 = 5 deg between neighbouring facets)."""
     if min(r_bottom, r_top) < 0 or max(r_bottom, r_top) == 0 or z_top <= z_bottom:
         raise ValueError("a frustum needs radii >= 0 (not both 0) and z_top > z_bottom")
-    width = 2 * math.pi * min(r_bottom, r_top) / segments or 2 * math.pi * max(r_bottom, r_top) / segments
+    width = 2 * math.pi * (min(r_bottom, r_top) or max(r_bottom, r_top)) / segments  # a cone: the base
     slant = math.hypot(r_top - r_bottom, z_top - z_bottom)
     n_rings = max(1, math.ceil(slant / (aspect * width)))
     levels = np.linspace(0.0, 1.0, n_rings + 1)
