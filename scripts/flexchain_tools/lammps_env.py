@@ -1,0 +1,147 @@
+"""LAMMPS for the benchmark's peer case: its own virtual environment and running decks in it.
+
+`.venv-lammps` holds the pinned `lammps` and `mpich` wheels of requirements-lammps.txt (LAMMPS
+with the GRANULAR and MOLECULE packages, linked to that MPICH). It is separate from `.venv` so
+that neither MPI leaks into the other tools. It is (re)built like scripts/flexchain's `.venv`:
+from /usr/bin/python3, whenever the stamp (python version + sha256 of the requirements) differs.
+"""
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+from flexchain_tools.errors import UserError
+from flexchain_tools.liggghts import REPO_ROOT
+
+VENV = REPO_ROOT / ".venv-lammps"
+REQUIREMENTS = REPO_ROOT / "requirements-lammps.txt"
+STAMP = VENV / ".flexchain-requirements"
+PYTHON = "/usr/bin/python3"
+
+# Open MPI's launcher exports these to its children. MPICH, started from such a child (e.g. a
+# test run under Open MPI's mpirun), sees PMIX_* and tries to join that job: MPI_Init aborts
+# with "Fatal error in internal_Init". They are removed from the environment of LAMMPS runs.
+OPEN_MPI_PREFIXES = ("OMPI_", "PMIX_", "OPAL_", "PRTE_")
+OUTPUT_TAIL_LINES = 25
+
+
+class LammpsError(RuntimeError):
+    """LAMMPS stopped with an error. `message` is its ERROR line, `output` all it printed."""
+
+    def __init__(self, message, output):
+        tail = "\n".join(output.splitlines()[-OUTPUT_TAIL_LINES:])
+        super().__init__(f"{message}\n--- last lines of the LAMMPS output ---\n{tail}")
+        self.message = message
+        self.output = output
+
+
+def _wanted_stamp() -> str:
+    version = subprocess.run([PYTHON, "--version"], stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, encoding="utf-8", check=True).stdout
+    digest = hashlib.sha256(REQUIREMENTS.read_bytes()).hexdigest()
+    return f"{version.strip()} {digest}"
+
+
+def ensure_lammps_env():
+    """Make sure `.venv-lammps` holds requirements-lammps.txt; return the venv folder."""
+    if not REQUIREMENTS.is_file():
+        raise UserError(f"{REQUIREMENTS} is missing: it pins the LAMMPS and MPICH packages")
+    want = _wanted_stamp()
+    if STAMP.is_file() and STAMP.read_text().strip() == want:
+        return VENV
+    print("flexchain: setting up LAMMPS in .venv-lammps (pinned in requirements-lammps.txt, "
+          "about 100 MB)", file=sys.stderr)
+    shutil.rmtree(VENV, ignore_errors=True)
+    steps = ([PYTHON, "-m", "venv", str(VENV)],
+             [str(VENV / "bin" / "pip"), "install", "--quiet", "--disable-pip-version-check",
+              "-r", str(REQUIREMENTS)])
+    for command in steps:
+        result = subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace")
+        if result.returncode != 0:
+            tail = "\n".join(result.stdout.splitlines()[-OUTPUT_TAIL_LINES:])
+            raise UserError(f"setting up .venv-lammps failed: `{' '.join(command)}` exited with "
+                            f"code {result.returncode}; check the network and "
+                            f"requirements-lammps.txt, then try again\n{tail}")
+    STAMP.write_text(want + "\n")
+    return VENV
+
+
+def _tool(name):
+    path = ensure_lammps_env() / "bin" / name
+    if not path.is_file():
+        raise UserError(f"{path} is missing although .venv-lammps is set up: delete .venv-lammps "
+                        "and try again")
+    return path
+
+
+def lmp_path():
+    """The `lmp` executable of .venv-lammps (a wrapper that finds MPICH's libmpi)."""
+    return _tool("lmp")
+
+
+def mpirun_path():
+    """MPICH's `mpirun` (hydra) of .venv-lammps."""
+    return _tool("mpirun")
+
+
+def environment_prefix() -> list:
+    """`env` without Open MPI's variables and with one OpenMP thread per rank: the start of every
+    LAMMPS command, so that a command list carries its environment wherever it is run."""
+    unset = [f"--unset={name}" for name in sorted(os.environ)
+             if name.startswith(OPEN_MPI_PREFIXES)]
+    return ["env", *unset, "OMP_NUM_THREADS=1"]
+
+
+def lammps_version() -> str:
+    """E.g. '22 Jul 2025 - Update 4 (stable_22Jul2025_update4)', from the first lines of `lmp -h`."""
+    result = subprocess.run(environment_prefix() + [str(lmp_path()), "-h"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
+                            timeout=60)
+    head = result.stdout.splitlines()[:4]
+    release = next((m.group(1) for line in head
+                    if (m := re.search(r"Simulator - (.+)$", line))), None)
+    if release is None:
+        raise UserError(f"cannot read the LAMMPS version from `lmp -h`: {' | '.join(head)}")
+    git = next((m.group(1) for line in head if (m := re.search(r"Git info \((.+)\)", line))),
+               None)
+    return f"{release} ({git.split(' / ')[-1]})" if git else release
+
+
+def lammps_command(input_file, nprocs=1, variables=None, log_file="log.lammps") -> list:
+    """One rank runs lmp directly; more run under MPICH's mpirun, one rank bound to each core
+    (as Open MPI binds LIGGGHTS's ranks by default)."""
+    if nprocs < 1:
+        raise UserError(f"the number of MPI ranks must be at least 1, got {nprocs}")
+    launcher = [] if nprocs == 1 else [str(mpirun_path()), "-np", str(nprocs), "-bind-to", "core"]
+    command = environment_prefix() + launcher + [str(lmp_path()), "-in", str(input_file),
+                                                 "-log", str(log_file), "-nocite"]
+    for name, value in (variables or {}).items():
+        command += ["-var", name, str(value)]
+    return command
+
+
+def run_lammps(input_file, workdir, nprocs=1, variables=None, log_file="log.lammps",
+               timeout=None) -> str:
+    """Run a deck in `workdir` and return everything it printed; raise LammpsError on failure."""
+    command = lammps_command(input_file, nprocs, variables, log_file)
+    try:
+        # Decoded leniently: an MPI abort on several ranks can add bytes that are not UTF-8.
+        result = subprocess.run(command, cwd=workdir, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                encoding="utf-8", errors="replace", timeout=timeout)
+    except subprocess.TimeoutExpired as expired:
+        output = expired.output or ""
+        if isinstance(output, bytes):
+            output = output.decode(errors="replace")
+        raise LammpsError(f"LAMMPS did not finish within {timeout} s ({input_file} on {nprocs} "
+                          "rank(s))", output) from None
+    output = result.stdout
+    error = re.search(r"^ERROR.*$", output, re.MULTILINE)
+    if result.returncode != 0 or error:
+        message = error.group(0) if error else f"LAMMPS exited with code {result.returncode}"
+        raise LammpsError(message, output)
+    return output
