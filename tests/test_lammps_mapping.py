@@ -221,11 +221,6 @@ def test_link_table_on_every_branch_and_at_the_kinks(tmp_path):
     assert abs(got[0, 0]) == pytest.approx(MODEL["k_c"] * 1e-4, rel=1e-9)
 
 
-def triplet_positions(theta_deg, l1, l2, rng):
-    r1, r2 = flex_reference.triplet(theta_deg, l1, l2, flex_reference.random_orientation(rng))
-    return r1, r2
-
-
 def test_angle_table_constant_stiffness_against_the_seeds_split(tmp_path):
     """angle_style table with K = k_theta*L_ref, L_ref = |r1||r2|/(|r1|+|r2|) at links of
     d0 + l0/2: equal to eqs. 16-25 at those links (zero at and above theta0), and the seed's
@@ -239,7 +234,7 @@ def test_angle_table_constant_stiffness_against_the_seeds_split(tmp_path):
     chains = []
     for k, (theta, l1, l2) in enumerate(rows):
         centre = np.array([-0.015 + 0.01 * (k % 4), -0.015 + 0.01 * (k // 4), 0.01])
-        r1, r2 = triplet_positions(theta, l1, l2, rng)
+        r1, r2 = flex_reference.triplet(theta, l1, l2, flex_reference.random_orientation(rng))
         chains.append([centre + r1, centre, centre + r2])
     frame = run_fixed(tmp_path, chains)[0]
 
