@@ -13,7 +13,7 @@ import subprocess
 import sys
 
 from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.liggghts import REPO_ROOT, run_failure
 
 VENV = REPO_ROOT / ".venv-lammps"
 REQUIREMENTS = REPO_ROOT / "requirements-lammps.txt"
@@ -96,7 +96,7 @@ def environment_prefix() -> list:
 
 
 def lammps_version() -> str:
-    """E.g. '22 Jul 2025 - Update 4 (stable_22Jul2025_update4)', from the first lines of `lmp -h`."""
+    """E.g. '22 Jul 2025 - Update 4 (stable_22Jul2025_update4)', from the head of `lmp -h`."""
     result = subprocess.run(environment_prefix() + [str(lmp_path()), "-h"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
@@ -139,9 +139,7 @@ def run_lammps(input_file, workdir, nprocs=1, variables=None, log_file="log.lamm
             output = output.decode(errors="replace")
         raise LammpsError(f"LAMMPS did not finish within {timeout} s ({input_file} on {nprocs} "
                           "rank(s))", output) from None
-    output = result.stdout
-    error = re.search(r"^ERROR.*$", output, re.MULTILINE)
-    if result.returncode != 0 or error:
-        message = error.group(0) if error else f"LAMMPS exited with code {result.returncode}"
-        raise LammpsError(message, output)
-    return output
+    message = run_failure(result.stdout, result.returncode, "LAMMPS")
+    if message:
+        raise LammpsError(message, result.stdout)
+    return result.stdout

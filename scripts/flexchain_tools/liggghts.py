@@ -57,12 +57,19 @@ def run_liggghts(input_file, workdir, nprocs=1, variables=None, log_file="log.li
     result = subprocess.run(command, cwd=workdir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
                             timeout=timeout)
-    output = result.stdout
+    message = run_failure(result.stdout, result.returncode, "LIGGGHTS")
+    if message:
+        raise LiggghtsError(message, result.stdout)
+    return result.stdout
+
+
+def run_failure(output: str, returncode: int, program: str):
+    """Why a run of LIGGGHTS or LAMMPS failed: its first ERROR line, else `<program> exited with
+    code N`; None if it succeeded (both print ERROR lines and may still exit with 0)."""
     error = re.search(r"^ERROR.*$", output, re.MULTILINE)
-    if result.returncode != 0 or error:
-        message = error.group(0) if error else f"LIGGGHTS exited with code {result.returncode}"
-        raise LiggghtsError(message, output)
-    return output
+    if error:
+        return error.group(0)
+    return f"{program} exited with code {returncode}" if returncode != 0 else None
 
 
 def thermo_tables(log_text: str) -> list:
