@@ -1,4 +1,4 @@
-"""The model's parameters as Python numbers, read from the LIGGGHTS include file inputs/model.settings.
+"""The model's parameters as Python numbers, from the LIGGGHTS include file inputs/model.settings.
 
 The file is the single source of the seed's values; other codes (e.g. the LAMMPS case of the
 benchmark) take their numbers from here. Only `variable NAME index VALUE` lines are read, with the
