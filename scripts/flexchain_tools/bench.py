@@ -1,8 +1,9 @@
 """`flexchain bench`: the model's cost in flexchain, in stock LIGGGHTS and in LAMMPS, side by side.
 
-Every case starts from a cached settled packing (bench_packing), the same for every run of a case,
-and times `steps` steps after a warm-up. The repeats run round-robin over all cases and rank counts, alternating the order, so
-that a disturbance of the shared machine spreads over every case instead of hitting one.
+Every case starts from a cached settled packing (bench_packing), the same for every run of a
+case, and times `steps` steps after a warm-up. The repeats run round-robin over all cases and
+rank counts, alternating the order, so that a disturbance of the shared machine spreads over
+every case instead of hitting one.
 Each run is its own process; its peak memory is the largest resident set of its ranks.
 
 Cases:
@@ -146,7 +147,7 @@ class Bench:
 
     # --- one run --------------------------------------------------------------------------------
 
-    def _liggghts_run(self, case, nprocs, run_dir):
+    def _liggghts_command(self, case, nprocs):
         packing = self.packings[CASE_PACKING[case]]
         variables = {"inputs": INPUTS, "data_file": packing.path("packing.data"),
                      "half_width": packing.half_width, "warmup": self.options.warmup,
@@ -154,7 +155,7 @@ class Bench:
                      "newton_bond": self.options.newton_bond}
         return liggghts_command(BENCH_DECK, nprocs, variables, log_file="log.liggghts")
 
-    def _lammps_run(self, nprocs, run_dir):
+    def _lammps_command(self, nprocs, run_dir):
         packing = self.packings[CASE_PACKING["lammps"]]
         return lammps_case.bench_command(packing.path("packing.lammps.data"), run_dir,
                                          nprocs=nprocs, steps=self.options.steps,
@@ -165,9 +166,9 @@ class Bench:
         run_dir = self.out / "runs" / f"{case}-np{nprocs}-rep{repeat}"
         run_dir.mkdir(parents=True, exist_ok=True)
         if case == "lammps":
-            command = self._lammps_run(nprocs, run_dir)
+            command = self._lammps_command(nprocs, run_dir)
         else:
-            command = self._liggghts_run(case, nprocs, run_dir)
+            command = self._liggghts_command(case, nprocs)
         code, peak = run_measured(command, run_dir, run_dir / "screen.txt")
         text = (run_dir / "screen.txt").read_text(errors="replace")
         error = re.search(r"^ERROR.*$", text, re.MULTILINE)
@@ -199,6 +200,8 @@ class Bench:
                 yield case, n, repeat
 
     def run(self):
+        if "lammps" in self.options.cases:
+            lammps_env.ensure_lammps_env()   # before any run: a failing install wastes nothing
         planned = list(self.schedule())
         for k, (case, nprocs, repeat) in enumerate(planned, 1):
             result = self.run_case(case, nprocs, repeat)

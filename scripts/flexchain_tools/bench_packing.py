@@ -1,11 +1,12 @@
 """The settled packing that every case of `flexchain bench` starts from, built once and cached.
 
 Chains of M beads grow in a square box (chain_builder) and settle under gravity onto the floor,
-between the box's four side walls, with inputs/bench/in.bench. The unlinked cases use a packing
-of their own (M = 1, the same number of beads): removing the links from the settled chains
-would release the link tension that holds their contacts (83% of them open within 200 steps). The settle is softened
-(k_n = 1e4 N/m, dt = 8e-6 s): it only has to bring the beads to rest; a static overlap at that
-stiffness is about 4e-7 m under a dozen layers, 2e-4 of a diameter. The cache folder holds
+between the box's four side walls, with inputs/bench/in.bench: first soft (k = 1e4 N/m,
+dt = 8e-6 s; a static overlap is then about 4e-7 m under a dozen layers), then for
+STIFF_SETTLE_TIME at the model's own stiffness, which releases the soft overlaps. The unlinked
+cases use a packing of their own (M = 1, as many beads): removing the links from the settled
+chains would release the link tension that holds their contacts (nearly 90% open within 1000
+steps). The cache folder holds
   packing.data            the settled beads (LIGGGHTS, atom_style hybrid granular molecular)
   packing.lammps.data     the same for LAMMPS (atom_style hybrid sphere angle)
   packing.json            what was built, written last: its presence means the cache is complete
