@@ -1,6 +1,7 @@
 """`scripts/flexchain heap`: the quick preset end to end on 2 ranks, resuming, and bad input."""
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -37,7 +38,16 @@ def test_quick_heap_runs_end_to_end_on_two_ranks(quick_heap):
     assert 10.0 < outputs["angle_of_repose_deg"] < 70.0
     assert outputs["n_beads"] == PRESETS["quick"].n_beads
     assert summary["liggghts_version"].startswith("LIGGGHTS-PUBLIC 3.8.0")
-    assert set(summary["timings"]) >= {"build_chains_s", "liggghts_s", "analysis_s", "total_s"}
+    timings = summary["timings"]
+    assert set(timings) >= {"build_chains_s", "liggghts_s", "analysis_s", "total_s", "steps",
+                            "bead_steps_per_s"}
+    # the steps of every run in the log, counted here independently
+    log_steps = re.findall(r"^Loop time of \S+ on 2 procs for (\d+) steps",
+                           (out / "log.liggghts").read_text(), re.MULTILINE)
+    assert timings["steps"] == sum(map(int, log_steps)) > 100000
+    assert timings["bead_steps_per_s"] == pytest.approx(
+        720 * timings["steps"] / timings["liggghts_s"], rel=0.01)
+    assert f"{timings['steps']} steps in" in result.stdout
     assert f"angle of repose {outputs['angle_of_repose_deg']:.1f}" in result.stdout
     assert "% of at most" in result.stderr and "ETA <=" in result.stderr   # progress
     log = (out / "log.liggghts").read_text()

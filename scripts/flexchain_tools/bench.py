@@ -29,7 +29,7 @@ from flexchain_tools.atomic import atomic_path, write_text_atomic
 from flexchain_tools.bench_packing import BENCH_DECK, INPUTS, Packing
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import liggghts_version
-from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, thermo_tables
+from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops, thermo_tables
 
 SCRIPTS = REPO_ROOT / "scripts"
 CASES = ("chains", "unlinked", "stock", "lammps")
@@ -112,8 +112,7 @@ def run_measured(command, cwd: Path, output_path: Path, timeout=RUN_TIMEOUT):
 
 def parse_liggghts_timing(log_text: str) -> dict:
     """Loop time, steps, atoms and the section times (s) of the last run in a LIGGGHTS log."""
-    loops = re.findall(r"^Loop time of (\S+) on (\d+) procs.*? for (\d+) steps with (\d+) atoms",
-                       log_text, re.MULTILINE)
+    loops = run_loops(log_text)
     if not loops:
         raise UserError("no 'Loop time' line in the LIGGGHTS output")
     loop_time, nprocs, steps, atoms = loops[-1]
@@ -122,8 +121,8 @@ def parse_liggghts_timing(log_text: str) -> dict:
     for name, seconds in re.findall(r"^(\w+) +time \(%\) = (\S+) \(", last, re.MULTILINE):
         if name in LIGGGHTS_SECTIONS:
             breakdown[LIGGGHTS_SECTIONS[name]] = float(seconds)
-    return {"loop_time": float(loop_time), "nprocs": int(nprocs), "steps": int(steps),
-            "atoms": int(atoms), "breakdown": breakdown}
+    return {"loop_time": loop_time, "nprocs": nprocs, "steps": steps, "atoms": atoms,
+            "breakdown": breakdown}
 
 
 def mean_contacts(log_text: str) -> float:

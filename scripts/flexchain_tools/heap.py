@@ -22,7 +22,7 @@ from flexchain_tools import meshes
 from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
 from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
+from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops
 from flexchain_tools.repose_report import analyse_dump
 
 INPUTS = REPO_ROOT / "inputs"
@@ -306,6 +306,10 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
     timings["liggghts_s"] = round(time.monotonic() - t0, 2)
     if not ok:
         raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")
+    loops = run_loops(result)
+    timings["steps"] = sum(steps for _, _, steps, _ in loops)
+    timings["bead_steps_per_s"] = round(
+        sum(steps * atoms for _, _, steps, atoms in loops) / timings["liggghts_s"])
 
     t0 = time.monotonic()
     # In the pour, beads that rolled off the disk lie on the catch plane: not part of the heap.

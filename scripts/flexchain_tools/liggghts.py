@@ -72,6 +72,13 @@ def run_failure(output: str, returncode: int, program: str):
     return f"{program} exited with code {returncode}" if returncode != 0 else None
 
 
+def run_loops(log_text: str) -> list:
+    """(loop time in s, ranks, steps, atoms) of each finished `run` in a LIGGGHTS log."""
+    return [(float(t), int(p), int(n), int(a)) for t, p, n, a in re.findall(
+        r"^Loop time of (\S+) on (\d+) procs.*? for (\d+) steps with (\d+) atoms",
+        log_text, re.MULTILINE)]
+
+
 def thermo_tables(log_text: str) -> list:
     """The thermo output of each `run` in a LIGGGHTS log, as DataFrames with the header's columns."""
     tables = []

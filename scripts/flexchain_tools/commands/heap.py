@@ -76,5 +76,8 @@ def run(args, extra):
               f"{outputs['angle_std_deg']:.1f} deg, height {1e3 * outputs['height_m']:.1f} mm, "
               f"base radius {1e3 * outputs['base_radius_m']:.1f} mm, {outputs['n_beads']} beads")
     print(json.dumps(outputs, indent=2))
+    timings = summary["timings"]
+    print(f"LIGGGHTS: {timings['steps']} steps in {timings['liggghts_s']:.0f} s on "
+          f"{args.nprocs} rank(s), {timings['bead_steps_per_s']:.3g} bead-steps/s")
     print(f"run folder: {out}")
     return 0
