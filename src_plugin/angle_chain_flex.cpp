@@ -48,38 +48,35 @@ static const double DT_FRACTION = 0.2;
 
 static const char *SYNTAX = "angle_coeff N k_theta theta0 [damping beta]";
 
+// Below this tan(theta0 - theta) compute() sums atan's series (to t^7: the rest is < 2e-17
+// relative) instead of calling atan2.
+static const double TAN_SERIES = 0.01;
+
 /* ----------------------------------------------------------------------
-   geometry of one triplet from its branch vectors (eqs. 16-18): the branch
-   lengths, r1.r2 and |r1 x r2|; returns theta via atan2, which is accurate
-   near 0 and 180 deg, where acos is not
+   |r1 x r2|, accurate at every angle (the Lagrange identity is not near 0 and 180 deg)
 ------------------------------------------------------------------------- */
 
-static inline double flex_angle(const double *del1, const double *del2,
-                                double &r1, double &r2, double &dot, double &cross)
+static inline double cross_length(const double *del1, const double *del2)
 {
-  r1 = sqrt(del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2]);
-  r2 = sqrt(del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2]);
-  dot = del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2];
   const double cx = del1[1]*del2[2] - del1[2]*del2[1];
   const double cy = del1[2]*del2[0] - del1[0]*del2[2];
   const double cz = del1[0]*del2[1] - del1[1]*del2[0];
-  cross = sqrt(cx*cx + cy*cy + cz*cz);
-  return atan2(cross,dot);
+  return sqrt(cx*cx + cy*cy + cz*cz);
 }
 
 // Folded triplet (or a zero-length branch): no bending plane. The straight side
 // (theta -> 180 deg, only reached with theta0 = 180) needs no such guard: there
 // df/sin(theta) -> k_theta while |g1|, |g2| -> 0, so the force goes to 0.
-static inline bool folded(double r1, double r2, double dot, double cross)
+static inline bool folded(double rr, double dot, double cross)
 {
-  return dot >= 0.0 && cross <= SIN_FOLDED*r1*r2;
+  return dot >= 0.0 && cross <= SIN_FOLDED*rr;
 }
 
 /* ---------------------------------------------------------------------- */
 
 AngleChainFlex::AngleChainFlex(LAMMPS *lmp) : Angle(lmp)
 {
-  k_theta = theta0 = cos_theta0 = theta0_deg = damping = NULL;
+  k_theta = theta0 = cos_theta0 = sin_theta0 = theta0_deg = damping = NULL;
   check_pending = 0;
   nfolded = 0;
   nfolded_since = 0;
@@ -94,9 +91,31 @@ AngleChainFlex::~AngleChainFlex()
     memory->destroy(k_theta);
     memory->destroy(theta0);
     memory->destroy(cos_theta0);
+    memory->destroy(sin_theta0);
     memory->destroy(theta0_deg);
     memory->destroy(damping);
   }
+}
+
+/* ----------------------------------------------------------------------
+   eq. 21 without atan2 where it is not needed: with dot = r1.r2, cross =
+   |r1 x r2| and rr = |r1||r2|, rr*sin(theta0 - theta) and rr*cos(theta0 - theta)
+   are y and xx below. Returns false when theta >= theta0 (free bending), else
+   sets dtheta = theta0 - theta > 0: atan(y/xx) by its series when y/xx is small
+   (the angles at the stop in a heap), else theta0 - atan2(cross,dot).
+------------------------------------------------------------------------- */
+
+inline bool AngleChainFlex::closing(int type, double dot, double cross, double rr,
+                                    double &dtheta) const
+{
+  const double y = sin_theta0[type]*dot - cos_theta0[type]*cross;
+  if (y <= 0.0 && rr > 0.0) return false;   // (a zero-length branch goes on to the folded test)
+  const double xx = cos_theta0[type]*dot + sin_theta0[type]*cross;
+  if (y < TAN_SERIES*xx) {
+    const double t = y/xx, t2 = t*t;
+    dtheta = t*(1.0 - t2*(1.0/3.0 - t2*(1.0/5.0 - t2*(1.0/7.0))));
+  } else dtheta = theta0[type] - atan2(cross,dot);
+  return true;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -130,50 +149,60 @@ void AngleChainFlex::compute(int eflag, int vflag)
       del2[k] = x[i3][k] - x[i2][k];
     }
     // free bending (theta >= theta0, i.e. cos(theta) <= cos(theta0)), the common case in a
-    // heap, decided without atan2 and with one sqrt. The margin leaves the triplets within
-    // ~1e-10 of the switch (and nearly straight ones, where cos is flat) to the exact test.
+    // heap, decided with one sqrt. The margin leaves the triplets within ~1e-10 of the
+    // switch (and nearly straight ones, where cos is flat) to the exact test in closing().
     const double rsq1 = del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2];
     const double rsq2 = del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2];
+    const double dot = del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2];
+    const double rr = sqrt(rsq1*rsq2);                            // |r1||r2|
     // (strict <, so that a zero-length branch reaches the folded count below)
-    if (del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2] <
-        (cos_theta0[type] - COS_MARGIN)*sqrt(rsq1*rsq2)) continue;
+    if (dot < (cos_theta0[type] - COS_MARGIN)*rr) continue;
 
-    double r1,r2,dot,cross;
-    const double theta = flex_angle(del1,del2,r1,r2,dot,cross);
-    if (theta >= theta0[type]) continue;   // the same test, up to round-off
-    if (folded(r1,r2,dot,cross)) {
+    const double cross = cross_length(del1,del2);
+    double dtheta;                                                // eq. 21
+    if (!closing(type,dot,cross,rr,dtheta)) continue;
+    if (folded(rr,dot,cross)) {
       nfolded++;
       continue;
     }
-
-    const double c = dot/(r1*r2);
-    const double s = cross/(r1*r2);
-    const double lever = r1*r2/(r1+r2);
-    const double dtheta = theta0[type] - theta;                   // eq. 21
     double df = k_theta[type]*dtheta;                             // eq. 22
 
-    // g = sin(theta)*u: the opening directions, still scaled by sin(theta)
+    // g = sin(theta)*u: the opening directions, still scaled by sin(theta), as
+    // g1 = cos(theta) e1 - e2 = w e1 - (e1 + e2) with w = 1 + cos(theta) = |e1 + e2|^2/2:
+    // near 180 deg g1 - g2 = w (e1 - e2) then carries no rounding of cos(theta) ~ -1, and
+    // the two moments cancel to round-off
+    const double r1 = sqrt(rsq1), r2 = sqrt(rsq2);
+    const double ir1 = 1.0/r1, ir2 = 1.0/r2;
+    double e1[3],e2[3],es[3];
     for (int k = 0; k < 3; k++) {
-      g1[k] = c*del1[k]/r1 - del2[k]/r2;
-      g2[k] = c*del2[k]/r2 - del1[k]/r1;
+      e1[k] = del1[k]*ir1;
+      e2[k] = del2[k]*ir2;
+      es[k] = e1[k] + e2[k];
     }
+    const double w = 0.5*(es[0]*es[0] + es[1]*es[1] + es[2]*es[2]);
+    for (int k = 0; k < 3; k++) {
+      g1[k] = w*e1[k] - es[k];
+      g2[k] = w*e2[k] - es[k];
+    }
+    const double lever = rr/(r1+r2);
 
     if (damping[type] > 0.0) {
       // dtheta/dt = u1.(v1 - v0)/|r1| + u2.(v2 - v0)/|r2|; dashpot on the
       // generalised coordinate lever*theta with the triplet's mean mass
       double rate = 0.0;
       for (int k = 0; k < 3; k++)
-        rate += g1[k]*(v[i1][k] - v[i2][k])/r1 + g2[k]*(v[i3][k] - v[i2][k])/r2;
-      rate /= s;
+        rate += g1[k]*(v[i1][k] - v[i2][k])*ir1 + g2[k]*(v[i3][k] - v[i2][k])*ir2;
+      rate *= rr/cross;
       const double mass = (bead_mass(i1) + bead_mass(i2) + bead_mass(i3))/3.0;
       df -= 2.0*damping[type]*sqrt(mass*k_theta[type]*lever)*rate;
       if (df < 0.0) df = 0.0;   // a stop only pushes the angle open
     }
 
-    const double a = df/s;
+    // eqs. 23-24, with df/sin(theta) = df*rr/cross
+    const double a = df*lever/cross;
     for (int k = 0; k < 3; k++) {
-      f1[k] = a*r2/(r1+r2)*g1[k];                                 // eq. 23
-      f3[k] = a*r1/(r1+r2)*g2[k];                                 // eq. 24
+      f1[k] = a*r2*g1[k];
+      f3[k] = a*r1*g2[k];
     }
 
     if (eflag) eangle = 0.5*k_theta[type]*dtheta*dtheta*lever;
@@ -254,8 +283,8 @@ void AngleChainFlex::check_timestep()
       del1[k] = x[i1][k] - x[i2][k];
       del2[k] = x[i3][k] - x[i2][k];
     }
-    double r1,r2,dot,cross;
-    flex_angle(del1,del2,r1,r2,dot,cross);
+    double r1 = sqrt(del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2]);
+    double r2 = sqrt(del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2]);
     if (radius) {
       r1 = MIN(r1,radius[i1] + radius[i2]);
       r2 = MIN(r2,radius[i3] + radius[i2]);
@@ -303,6 +332,7 @@ void AngleChainFlex::allocate()
   memory->create(k_theta,n+1,"angle:k_theta");
   memory->create(theta0,n+1,"angle:theta0");
   memory->create(cos_theta0,n+1,"angle:cos_theta0");
+  memory->create(sin_theta0,n+1,"angle:sin_theta0");
   memory->create(theta0_deg,n+1,"angle:theta0_deg");
   memory->create(damping,n+1,"angle:damping");
 
@@ -377,6 +407,7 @@ void AngleChainFlex::coeff(int narg, char **arg)
     theta0_deg[i] = theta0_one;
     theta0[i] = theta0_one*MY_PI/180.0;
     cos_theta0[i] = cos(theta0[i]);
+    sin_theta0[i] = sin(theta0[i]);
     damping[i] = damping_one;
     setflag[i] = 1;
     count++;
@@ -441,6 +472,7 @@ void AngleChainFlex::read_restart(FILE *fp)
   for (int i = 1; i <= n; i++) {
     theta0[i] = theta0_deg[i]*MY_PI/180.0;
     cos_theta0[i] = cos(theta0[i]);
+    sin_theta0[i] = sin(theta0[i]);
     setflag[i] = 1;
   }
 }
@@ -488,9 +520,12 @@ double AngleChainFlex::single(int type, int i1, int i2, int i3)
   domain->minimum_image(del1);
   domain->minimum_image(del2);
 
-  double r1,r2,dot,cross;
-  const double theta = flex_angle(del1,del2,r1,r2,dot,cross);
-  if (theta >= theta0[type] || folded(r1,r2,dot,cross)) return 0.0;
-  const double dtheta = theta0[type] - theta;
-  return 0.5*k_theta[type]*dtheta*dtheta*r1*r2/(r1+r2);
+  const double rsq1 = del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2];
+  const double rsq2 = del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2];
+  const double dot = del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2];
+  const double rr = sqrt(rsq1*rsq2);
+  const double cross = cross_length(del1,del2);
+  double dtheta;
+  if (!closing(type,dot,cross,rr,dtheta) || folded(rr,dot,cross)) return 0.0;
+  return 0.5*k_theta[type]*dtheta*dtheta*rr/(sqrt(rsq1) + sqrt(rsq2));
 }

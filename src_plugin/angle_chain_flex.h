@@ -38,6 +38,7 @@ class AngleChainFlex : public Angle {
   double *k_theta;      // force per radian of closing beyond theta0 (N/rad)
   double *theta0;       // flex angle (rad), for compute()
   double *cos_theta0;   // its cosine, for the cheap free-bending test
+  double *sin_theta0;   // and sine, for theta0 - theta without atan2
   double *theta0_deg;   // the same as given (degrees), for restart and data files
   double *damping;      // dashpot ratio beta (dimensionless), 0 = the seed
 
@@ -47,6 +48,7 @@ class AngleChainFlex : public Angle {
 
   void report_folded();
 
+  inline bool closing(int type, double dot, double cross, double rr, double &dtheta) const;
   void allocate();
   void check_timestep();
   double bead_mass(int) const;
