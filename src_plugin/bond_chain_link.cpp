@@ -51,26 +51,25 @@ BondChainLink::~BondChainLink()
 
 /* ----------------------------------------------------------------------
    eq. 15 integrated: force magnitude along the line of centres (> 0 pushes
-   the beads apart), the stiffness of the active branch and the energy
+   the beads apart) and the energy, from the gap split into its touching,
+   soft and locked parts gc = min(g,0), gs = min(max(g,0),l0), gl = max(g-l0,0):
+   without a branch on the (in a packing, random) branch of each link
 ------------------------------------------------------------------------- */
 
-inline double BondChainLink::elastic(int type, double g, double &k_branch,
-                                     double &energy) const
+inline double BondChainLink::elastic(int type, double g, double &energy) const
 {
-  if (g <= 0.0) {
-    k_branch = k_c[type];
-    energy = 0.5*k_c[type]*g*g;
-    return -k_c[type]*g;
-  }
-  if (g <= l0[type]) {
-    k_branch = k_nt1[type];
-    energy = 0.5*k_nt1[type]*g*g;
-    return -k_nt1[type]*g;
-  }
-  const double s = g - l0[type];
-  k_branch = k_nt2[type];
-  energy = k_nt1[type]*l0[type]*(0.5*l0[type] + s) + 0.5*k_nt2[type]*s*s;
-  return -(k_nt1[type]*l0[type] + k_nt2[type]*s);
+  const double gc = MIN(g,0.0);
+  const double gs = MIN(MAX(g,0.0),l0[type]);
+  const double gl = MAX(g - l0[type],0.0);
+  energy = 0.5*(k_c[type]*gc*gc + k_nt1[type]*gs*gs + k_nt2[type]*gl*gl) +
+           k_nt1[type]*l0[type]*gl;
+  return -(k_c[type]*gc + k_nt1[type]*gs + k_nt2[type]*gl);
+}
+
+// stiffness of the active branch, for the dashpot
+inline double BondChainLink::stiffness(int type, double g) const
+{
+  return (g <= 0.0) ? k_c[type] : ((g <= l0[type]) ? k_nt1[type] : k_nt2[type]);
 }
 
 /* ----------------------------------------------------------------------
@@ -94,7 +93,7 @@ inline double BondChainLink::dashpot(int type, double k_branch, int i, int j,
 void BondChainLink::compute(int eflag, int vflag)
 {
   int i1,i2,n,type;
-  double delx,dely,delz,rsq,r,g,fr,fbond,ebond,k_branch;
+  double delx,dely,delz,rsq,r,d,g,fr,fbond,ebond;
 
   if (eflag || vflag) ev_setup(eflag,vflag);
   else evflag = 0;
@@ -117,15 +116,16 @@ void BondChainLink::compute(int eflag, int vflag)
     delz = x[i1][2] - x[i2][2];
     rsq = delx*delx + dely*dely + delz*delz;
     r = sqrt(rsq);
-    g = r - (radius[i1] + radius[i2]);
+    d = radius[i1] + radius[i2];
+    g = r - d;
 
-    fr = elastic(type,g,k_branch,ebond);
-    if (r > 0.0 && beta[type] > 0.0 && k_branch > 0.0)
-      fr += dashpot(type,k_branch,i1,i2,delx,dely,delz,r);
+    fr = elastic(type,g,ebond);
+    if (beta[type] > 0.0 && r > 0.0)
+      fr += dashpot(type,stiffness(type,g),i1,i2,delx,dely,delz,r);
     fbond = (r > 0.0) ? fr/r : 0.0;
 
-    if (g > l0[type] + STRETCH_WARN*(radius[i1] + radius[i2]) && !stretch_warned)
-      warn_stretch(i1,i2,g,l0[type] + STRETCH_WARN*(radius[i1] + radius[i2]));
+    if (g > l0[type] + STRETCH_WARN*d && !stretch_warned)
+      warn_stretch(i1,i2,g,l0[type] + STRETCH_WARN*d);
 
     if (newton_bond || i1 < nlocal) {
       f[i1][0] += delx*fbond;
@@ -411,13 +411,13 @@ double BondChainLink::single(int type, double rsq, int i, int j, double &fforce)
 {
   const double r = sqrt(rsq);
   const double g = r - (atom->radius[i] + atom->radius[j]);
-  double k_branch,energy;
-  double fr = elastic(type,g,k_branch,energy);
-  if (r > 0.0 && beta[type] > 0.0 && k_branch > 0.0) {   // init_style ensured ghost velocities
+  double energy;
+  double fr = elastic(type,g,energy);
+  if (beta[type] > 0.0 && r > 0.0) {   // init_style ensured ghost velocities
     double **x = atom->x;
     double delx = x[i][0]-x[j][0], dely = x[i][1]-x[j][1], delz = x[i][2]-x[j][2];
     domain->minimum_image(delx,dely,delz);   // the caller's rsq is of the closest image
-    fr += dashpot(type,k_branch,i,j,delx,dely,delz,r);
+    fr += dashpot(type,stiffness(type,g),i,j,delx,dely,delz,r);
   }
   fforce = (r > 0.0) ? fr/r : 0.0;
   return energy;
