@@ -64,6 +64,23 @@ static inline double cross_length(const double *del1, const double *del2)
   return sqrt(cx*cx + cy*cy + cz*cz);
 }
 
+/* ----------------------------------------------------------------------
+   branch vectors r1, r2 of angle a (eqs. 16-17), |r1|^2, |r2|^2, |r1||r2|; returns r1.r2
+------------------------------------------------------------------------- */
+
+static inline double branches(double **x, const int *a, double *del1, double *del2,
+                              double &rsq1, double &rsq2, double &rr)
+{
+  for (int k = 0; k < 3; k++) {
+    del1[k] = x[a[0]][k] - x[a[1]][k];
+    del2[k] = x[a[2]][k] - x[a[1]][k];
+  }
+  rsq1 = del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2];
+  rsq2 = del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2];
+  rr = sqrt(rsq1*rsq2);
+  return del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2];
+}
+
 // Folded triplet (or a zero-length branch): no bending plane. The straight side
 // (theta -> 180 deg, only reached with theta0 = 180) needs no such guard: there
 // df/sin(theta) -> k_theta while |g1|, |g2| -> 0, so the force goes to 0.
@@ -78,6 +95,8 @@ AngleChainFlex::AngleChainFlex(LAMMPS *lmp) : Angle(lmp)
 {
   k_theta = theta0 = cos_theta0 = sin_theta0 = theta0_deg = damping = NULL;
   check_pending = 0;
+  bent = NULL;
+  maxbent = 0;
   nfolded = 0;
   nfolded_since = 0;
 }
@@ -95,6 +114,7 @@ AngleChainFlex::~AngleChainFlex()
     memory->destroy(theta0_deg);
     memory->destroy(damping);
   }
+  memory->destroy(bent);
 }
 
 /* ----------------------------------------------------------------------
@@ -138,25 +158,33 @@ void AngleChainFlex::compute(int eflag, int vflag)
   int nlocal = atom->nlocal;
   int newton_bond = force->newton_bond;
 
+  // Free bending (theta >= theta0, i.e. cos(theta) <= cos(theta0)), the common case in a
+  // heap, decided with one sqrt, in a first pass without a branch: whether an angle is free
+  // is random along the list, and a branch on it was mispredicted for 45% of the angles.
+  // The margin leaves the triplets within ~1e-10 of the switch (and nearly straight ones,
+  // where cos is flat) to the exact test in closing().
+  if (nanglelist > maxbent) {
+    maxbent = nanglelist;
+    memory->destroy(bent);
+    memory->create(bent,maxbent,"angle:bent");
+  }
+  int nbent = 0;
   for (int n = 0; n < nanglelist; n++) {
+    double rsq1,rsq2,rr;
+    const double dot = branches(x,anglelist[n],del1,del2,rsq1,rsq2,rr);
+    bent[nbent] = n;
+    // (>=, so that a zero-length branch reaches the folded count below)
+    nbent += (dot >= (cos_theta0[anglelist[n][3]] - COS_MARGIN)*rr);
+  }
+
+  for (int m = 0; m < nbent; m++) {
+    const int n = bent[m];
     const int i1 = anglelist[n][0];
     const int i2 = anglelist[n][1];
     const int i3 = anglelist[n][2];
     const int type = anglelist[n][3];
-
-    for (int k = 0; k < 3; k++) {
-      del1[k] = x[i1][k] - x[i2][k];
-      del2[k] = x[i3][k] - x[i2][k];
-    }
-    // free bending (theta >= theta0, i.e. cos(theta) <= cos(theta0)), the common case in a
-    // heap, decided with one sqrt. The margin leaves the triplets within ~1e-10 of the
-    // switch (and nearly straight ones, where cos is flat) to the exact test in closing().
-    const double rsq1 = del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2];
-    const double rsq2 = del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2];
-    const double dot = del1[0]*del2[0] + del1[1]*del2[1] + del1[2]*del2[2];
-    const double rr = sqrt(rsq1*rsq2);                            // |r1||r2|
-    // (strict <, so that a zero-length branch reaches the folded count below)
-    if (dot < (cos_theta0[type] - COS_MARGIN)*rr) continue;
+    double rsq1,rsq2,rr;
+    const double dot = branches(x,anglelist[n],del1,del2,rsq1,rsq2,rr);
 
     const double cross = cross_length(del1,del2);
     double dtheta;                                                // eq. 21
@@ -313,6 +341,13 @@ void AngleChainFlex::check_timestep()
             update->dt,update->dt/t_angle,t_angle,worst[1],DT_FRACTION,DT_FRACTION*t_angle);
     error->warning(FLERR,str);
   }
+}
+
+/* ---------------------------------------------------------------------- */
+
+double AngleChainFlex::memory_usage()
+{
+  return Angle::memory_usage() + maxbent*sizeof(int);
 }
 
 /* ---------------------------------------------------------------------- */

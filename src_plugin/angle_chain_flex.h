@@ -33,6 +33,7 @@ class AngleChainFlex : public Angle {
   void read_restart(FILE *);
   void write_data(FILE *);
   double single(int, int, int, int);
+  double memory_usage();
 
  protected:
   double *k_theta;      // force per radian of closing beyond theta0 (N/rad)
@@ -42,6 +43,8 @@ class AngleChainFlex : public Angle {
   double *theta0_deg;   // the same as given (degrees), for restart and data files
   double *damping;      // dashpot ratio beta (dimensionless), 0 = the seed
 
+  int *bent;            // compute(): the angles not clearly free, by their index in anglelist
+  int maxbent;
   int check_pending;    // the time-step check runs in the first compute() after init
   bigint nfolded;       // folded triplets skipped since the last report, this rank
   bigint nfolded_since; // first step of that interval
