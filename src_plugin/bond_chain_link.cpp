@@ -51,19 +51,24 @@ BondChainLink::~BondChainLink()
 
 /* ----------------------------------------------------------------------
    eq. 15 integrated: force magnitude along the line of centres (> 0 pushes
-   the beads apart) and the energy, from the gap split into its touching,
-   soft and locked parts gc = min(g,0), gs = min(max(g,0),l0), gl = max(g-l0,0):
-   without a branch on the (in a packing, random) branch of each link
+   the beads apart) from the gap split into its touching, soft and locked
+   parts gc = min(g,0), gs = min(max(g,0),l0), gl = max(g,l0) - l0: without
+   a branch on the (in a packing, random) branch of each link
 ------------------------------------------------------------------------- */
 
-inline double BondChainLink::elastic(int type, double g, double &energy) const
+inline double BondChainLink::elastic(int type, double g, double &gc, double &gs,
+                                     double &gl) const
 {
-  const double gc = MIN(g,0.0);
-  const double gs = MIN(MAX(g,0.0),l0[type]);
-  const double gl = MAX(g - l0[type],0.0);
-  energy = 0.5*(k_c[type]*gc*gc + k_nt1[type]*gs*gs + k_nt2[type]*gl*gl) +
-           k_nt1[type]*l0[type]*gl;
+  gc = MIN(g,0.0);
+  gs = MIN(MAX(g,0.0),l0[type]);
+  gl = MAX(g,l0[type]) - l0[type];
   return -(k_c[type]*gc + k_nt1[type]*gs + k_nt2[type]*gl);
+}
+
+// the energy of those parts (E(0) = 0, -dE/dr = the force)
+inline double BondChainLink::energy(int type, double gc, double gs, double gl) const
+{
+  return 0.5*(k_c[type]*gc*gc + k_nt1[type]*gs*gs + k_nt2[type]*gl*gl) + k_nt1[type]*l0[type]*gl;
 }
 
 // stiffness of the active branch, for the dashpot
@@ -93,7 +98,7 @@ inline double BondChainLink::dashpot(int type, double k_branch, int i, int j,
 void BondChainLink::compute(int eflag, int vflag)
 {
   int i1,i2,n,type;
-  double delx,dely,delz,rsq,r,d,g,fr,fbond,ebond;
+  double delx,dely,delz,rsq,r,d,g,gc,gs,gl,fr,fbond;
 
   if (eflag || vflag) ev_setup(eflag,vflag);
   else evflag = 0;
@@ -119,7 +124,7 @@ void BondChainLink::compute(int eflag, int vflag)
     d = radius[i1] + radius[i2];
     g = r - d;
 
-    fr = elastic(type,g,ebond);
+    fr = elastic(type,g,gc,gs,gl);
     if (beta[type] > 0.0 && r > 0.0)
       fr += dashpot(type,stiffness(type,g),i1,i2,delx,dely,delz,r);
     fbond = (r > 0.0) ? fr/r : 0.0;
@@ -139,7 +144,7 @@ void BondChainLink::compute(int eflag, int vflag)
       f[i2][2] -= delz*fbond;
     }
 
-    if (evflag) ev_tally(i1,i2,nlocal,newton_bond,ebond,fbond,delx,dely,delz);
+    if (evflag) ev_tally(i1,i2,nlocal,newton_bond,energy(type,gc,gs,gl),fbond,delx,dely,delz);
   }
 }
 
@@ -411,8 +416,8 @@ double BondChainLink::single(int type, double rsq, int i, int j, double &fforce)
 {
   const double r = sqrt(rsq);
   const double g = r - (atom->radius[i] + atom->radius[j]);
-  double energy;
-  double fr = elastic(type,g,energy);
+  double gc,gs,gl;
+  double fr = elastic(type,g,gc,gs,gl);
   if (beta[type] > 0.0 && r > 0.0) {   // init_style ensured ghost velocities
     double **x = atom->x;
     double delx = x[i][0]-x[j][0], dely = x[i][1]-x[j][1], delz = x[i][2]-x[j][2];
@@ -420,5 +425,5 @@ double BondChainLink::single(int type, double rsq, int i, int j, double &fforce)
     fr += dashpot(type,stiffness(type,g),i,j,delx,dely,delz,r);
   }
   fforce = (r > 0.0) ? fr/r : 0.0;
-  return energy;
+  return energy(type,gc,gs,gl);
 }

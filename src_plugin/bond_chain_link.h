@@ -42,7 +42,8 @@ class BondChainLink : public Bond {
   int stretch_warned;      // this proc already warned about an over-stretched link in this run
 
   void allocate();
-  inline double elastic(int type, double g, double &energy) const;
+  inline double elastic(int type, double g, double &gc, double &gs, double &gl) const;
+  inline double energy(int type, double gc, double gs, double gl) const;
   inline double stiffness(int type, double g) const;
   inline double dashpot(int type, double k_branch, int i, int j,
                         double delx, double dely, double delz, double r) const;
