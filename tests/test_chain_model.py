@@ -55,7 +55,7 @@ DECK = f"""
 atom_style     hybrid granular molecular
 atom_modify    map array
 boundary       f f f
-newton         off
+newton         off ${{newton_bond}}
 communicate    single vel yes
 units          si
 processors     * 1 1
@@ -70,12 +70,13 @@ run            ${{steps}}
 """
 
 
-def run_chain(run_deck, tmp_path, nprocs, subdir, steps):
+def run_chain(run_deck, tmp_path, nprocs, subdir, steps, newton_bond="off"):
     workdir = tmp_path / subdir        # the folder run_deck runs in
     workdir.mkdir()
     (workdir / "chain.data").write_text(data_file(*zigzag_chain()))
     (workdir / "in.chain").write_text(DECK)
-    run = run_deck(workdir / "in.chain", nprocs=nprocs, subdir=subdir, steps=steps)
+    run = run_deck(workdir / "in.chain", nprocs=nprocs, subdir=subdir, steps=steps,
+                   newton_bond=newton_bond)
     start = read_snapshot(run.workdir / "chain.0.dump").atoms
     end = read_snapshot(run.workdir / f"chain.{steps}.dump").atoms
     return run, start, end
@@ -109,10 +110,13 @@ def test_free_flight_conserves_momentum_and_angular_momentum(run_deck, tmp_path)
     assert moved > 1e-6
 
 
-def test_chain_across_two_subdomains_moves_as_on_one_rank(run_deck, tmp_path):
+@pytest.mark.parametrize("newton_bond", ["off", "on"])
+def test_chain_across_two_subdomains_moves_as_on_one_rank(run_deck, tmp_path, newton_bond):
+    # newton_bond on: each angle is computed by the owner of its centre bead, so the ghost
+    # cutoff covers one link instead of two
     steps = 3000
-    one, _, end1 = run_chain(run_deck, tmp_path, 1, "np1", steps)
-    two, start2, end2 = run_chain(run_deck, tmp_path, 2, "np2", steps)
+    one, _, end1 = run_chain(run_deck, tmp_path, 1, "np1", steps, newton_bond)
+    two, start2, end2 = run_chain(run_deck, tmp_path, 2, "np2", steps, newton_bond)
     assert "on 2 procs" in two.output
     assert (start2["x"] < 0).any() and (start2["x"] > 0).any()   # it crosses the split at x = 0
     assert "communication cutoff raised" in two.output
