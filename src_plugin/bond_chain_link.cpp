@@ -268,13 +268,19 @@ void BondChainLink::init_style()
 
 /* ----------------------------------------------------------------------
    every linked partner of an owned bead must be a ghost when the bond list
-   is built. With the granular comm optimisation LIGGGHTS sends bead j when
-   it is within cut/2 + skin/2 + R_j of the subdomain, so cut >= 2*(r_link - R_min)
-   + skin covers a centre distance r_link = 2*R_max + l0 + STRETCH_WARN*2*R_max
-   with a skin to spare (and cut >= r_link + skin without the optimisation); two
-   links when angles need them (newton_bond off).
-   'communicate multi' ignores cutghostuser: there the stock "Bond atoms missing"
-   error is the check
+   is built. LIGGGHTS builds the ghosts (comm->borders) and then the bond and
+   angle lists at each reneighbouring, from the same positions; a partner
+   then stays a ghost until the next one, however far it moves. So only the
+   links at reneighbouring steps count, and for them a centre distance up to
+   r_link = 2*R_max + l0 + STRETCH_WARN*2*R_max (the stretch warning) is
+   covered: an owned bead is inside its subdomain, so its partner is at most
+   r_link beyond the boundary in each dimension, and with the granular comm
+   optimisation (comm.cpp, Comm::decide in comm_I.h) LIGGGHTS sends bead j
+   when it is within cut/2 + skin/2 + R_j of the subdomain. That is
+   cut >= 2*(r_link - R_min) - skin; cut >= r_link for a triclinic box (no
+   optimisation). Two links when angles need them (newton_bond off).
+   'communicate multi' ignores cutghostuser: there the stock "Bond atoms
+   missing" error is the check
 ------------------------------------------------------------------------- */
 
 void BondChainLink::check_ghost_cutoff()
@@ -297,7 +303,7 @@ void BondChainLink::check_ghost_cutoff()
   // so its two end beads, two links apart, must be ghosts of each other.
   const int links_spanned = (atom->nangles > 0 && !force->newton_bond) ? 2 : 1;
   const double r_cover = links_spanned*r_link;
-  const double cut = 2.0*(r_cover - radius_min) + neighbor->skin;
+  const double cut = domain->triclinic ? r_cover : 2.0*(r_cover - radius_min) - neighbor->skin;
 
   if (comm->cutghostuser < cut) {
     if (comm->me == 0) {

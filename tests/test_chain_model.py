@@ -36,6 +36,23 @@ def zigzag_chain():
     return positions, velocities, omegas
 
 
+STRETCH = 0.24     # gap - l0 in bead diameters: just below chain/link's stretch warning (0.25)
+
+
+def stretched_chain(n=8):
+    """A straight chain along x with every gap at l0 + 0.24 d and bead 3 0.05 mm left of x = 0:
+    bead 5, two links to its right at x = 6.91 mm, must be a ghost of rank 0 with newton_bond
+    off, and bead 4 at 3.43 mm with newton_bond on. chain/link's ghost cutoff covers 7.0 and
+    3.5 mm (two and one links at the warning limit)."""
+    bond = D0 + 1e-3 + STRETCH * D0
+    positions = np.zeros((n, 3))
+    positions[:, 0] = (np.arange(n) - 2) * bond - 0.05e-3
+    positions[:, 2] = 0.01
+    rng = np.random.default_rng(3)
+    velocities = rng.normal(scale=0.01, size=(n, 3))
+    return positions, velocities, np.zeros((n, 3))
+
+
 def data_file(positions, velocities, omegas):
     n = len(positions)
     lines = ["flexchain test chain", "", f"{n} atoms", f"{n - 1} bonds", f"{n - 2} angles", "",
@@ -63,6 +80,7 @@ read_data      chain.data
 variable       gravity index 0.0
 include        {REPO_ROOT / 'inputs' / 'model.settings'}
 timestep       2.0e-7
+neigh_modify   every 1 delay 0 check ${{check}}
 dump           d all custom ${{steps}} chain.*.dump id x y z vx vy vz omegax omegay omegaz mass radius fx fy fz
 dump_modify    d sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"
 thermo         ${{steps}}
@@ -70,13 +88,15 @@ run            ${{steps}}
 """
 
 
-def run_chain(run_deck, tmp_path, nprocs, subdir, steps, newton_bond="off"):
+def run_chain(run_deck, tmp_path, nprocs, subdir, steps, newton_bond="off", chain=zigzag_chain,
+              check="yes"):
+    """check no: reneighbour (new ghosts, new bond and angle lists) on every step"""
     workdir = tmp_path / subdir        # the folder run_deck runs in
     workdir.mkdir()
-    (workdir / "chain.data").write_text(data_file(*zigzag_chain()))
+    (workdir / "chain.data").write_text(data_file(*chain()))
     (workdir / "in.chain").write_text(DECK)
     run = run_deck(workdir / "in.chain", nprocs=nprocs, subdir=subdir, steps=steps,
-                   newton_bond=newton_bond)
+                   newton_bond=newton_bond, check=check)
     start = read_snapshot(run.workdir / "chain.0.dump").atoms
     end = read_snapshot(run.workdir / f"chain.{steps}.dump").atoms
     return run, start, end
@@ -120,6 +140,25 @@ def test_chain_across_two_subdomains_moves_as_on_one_rank(run_deck, tmp_path, ne
     assert "on 2 procs" in two.output
     assert (start2["x"] < 0).any() and (start2["x"] > 0).any()   # it crosses the split at x = 0
     assert "communication cutoff raised" in two.output
+    np.testing.assert_allclose(end2[["x", "y", "z"]], end1[["x", "y", "z"]], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(end2[["vx", "vy", "vz"]], end1[["vx", "vy", "vz"]],
+                               rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("newton_bond", ["off", "on"])
+def test_chain_stretched_to_the_warning_limit_across_two_subdomains(run_deck, tmp_path,
+                                                                      newton_bond):
+    # the ghost cutoff covers the links up to the warning limit: reneighbour on every step while
+    # the stretched links recoil, and compare with one rank
+    steps = 400
+    one, _, end1 = run_chain(run_deck, tmp_path, 1, "np1", steps, newton_bond, stretched_chain,
+                             "no")
+    two, start2, end2 = run_chain(run_deck, tmp_path, 2, "np2", steps, newton_bond,
+                                  stretched_chain, "no")
+    x = start2.sort_values("id")["x"].to_numpy()
+    assert x[2] < 0 < x[3] and x[4] > 6.9e-3
+    assert "Bond style chain/link: link" not in two.output          # no stretch warning
+    assert f"Neighbor list builds = {steps}" in two.output
     np.testing.assert_allclose(end2[["x", "y", "z"]], end1[["x", "y", "z"]], rtol=0, atol=1e-12)
     np.testing.assert_allclose(end2[["vx", "vy", "vz"]], end1[["vx", "vy", "vz"]],
                                rtol=0, atol=1e-8)
