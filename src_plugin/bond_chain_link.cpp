@@ -51,26 +51,30 @@ BondChainLink::~BondChainLink()
 
 /* ----------------------------------------------------------------------
    eq. 15 integrated: force magnitude along the line of centres (> 0 pushes
-   the beads apart), the stiffness of the active branch and the energy
+   the beads apart) from the gap split into its touching, soft and locked
+   parts gc = min(g,0), gs = min(max(g,0),l0), gl = max(g,l0) - l0: without
+   a branch on the (in a packing, random) branch of each link
 ------------------------------------------------------------------------- */
 
-inline double BondChainLink::elastic(int type, double g, double &k_branch,
-                                     double &energy) const
+inline double BondChainLink::elastic(int type, double g, double &gc, double &gs,
+                                     double &gl) const
 {
-  if (g <= 0.0) {
-    k_branch = k_c[type];
-    energy = 0.5*k_c[type]*g*g;
-    return -k_c[type]*g;
-  }
-  if (g <= l0[type]) {
-    k_branch = k_nt1[type];
-    energy = 0.5*k_nt1[type]*g*g;
-    return -k_nt1[type]*g;
-  }
-  const double s = g - l0[type];
-  k_branch = k_nt2[type];
-  energy = k_nt1[type]*l0[type]*(0.5*l0[type] + s) + 0.5*k_nt2[type]*s*s;
-  return -(k_nt1[type]*l0[type] + k_nt2[type]*s);
+  gc = MIN(g,0.0);
+  gs = MIN(MAX(g,0.0),l0[type]);
+  gl = MAX(g,l0[type]) - l0[type];
+  return -(k_c[type]*gc + k_nt1[type]*gs + k_nt2[type]*gl);
+}
+
+// the energy of those parts (E(0) = 0, -dE/dr = the force)
+inline double BondChainLink::energy(int type, double gc, double gs, double gl) const
+{
+  return 0.5*(k_c[type]*gc*gc + k_nt1[type]*gs*gs + k_nt2[type]*gl*gl) + k_nt1[type]*l0[type]*gl;
+}
+
+// stiffness of the active branch, for the dashpot
+inline double BondChainLink::stiffness(int type, double g) const
+{
+  return (g <= 0.0) ? k_c[type] : ((g <= l0[type]) ? k_nt1[type] : k_nt2[type]);
 }
 
 /* ----------------------------------------------------------------------
@@ -94,7 +98,7 @@ inline double BondChainLink::dashpot(int type, double k_branch, int i, int j,
 void BondChainLink::compute(int eflag, int vflag)
 {
   int i1,i2,n,type;
-  double delx,dely,delz,rsq,r,g,fr,fbond,ebond,k_branch;
+  double delx,dely,delz,rsq,r,d,g,gc,gs,gl,fr,fbond;
 
   if (eflag || vflag) ev_setup(eflag,vflag);
   else evflag = 0;
@@ -117,15 +121,16 @@ void BondChainLink::compute(int eflag, int vflag)
     delz = x[i1][2] - x[i2][2];
     rsq = delx*delx + dely*dely + delz*delz;
     r = sqrt(rsq);
-    g = r - (radius[i1] + radius[i2]);
+    d = radius[i1] + radius[i2];
+    g = r - d;
 
-    fr = elastic(type,g,k_branch,ebond);
-    if (r > 0.0 && beta[type] > 0.0 && k_branch > 0.0)
-      fr += dashpot(type,k_branch,i1,i2,delx,dely,delz,r);
+    fr = elastic(type,g,gc,gs,gl);
+    if (beta[type] > 0.0 && r > 0.0)
+      fr += dashpot(type,stiffness(type,g),i1,i2,delx,dely,delz,r);
     fbond = (r > 0.0) ? fr/r : 0.0;
 
-    if (g > l0[type] + STRETCH_WARN*(radius[i1] + radius[i2]) && !stretch_warned)
-      warn_stretch(i1,i2,g,l0[type] + STRETCH_WARN*(radius[i1] + radius[i2]));
+    if (g > l0[type] + STRETCH_WARN*d && !stretch_warned)
+      warn_stretch(i1,i2,g,l0[type] + STRETCH_WARN*d);
 
     if (newton_bond || i1 < nlocal) {
       f[i1][0] += delx*fbond;
@@ -139,7 +144,7 @@ void BondChainLink::compute(int eflag, int vflag)
       f[i2][2] -= delz*fbond;
     }
 
-    if (evflag) ev_tally(i1,i2,nlocal,newton_bond,ebond,fbond,delx,dely,delz);
+    if (evflag) ev_tally(i1,i2,nlocal,newton_bond,energy(type,gc,gs,gl),fbond,delx,dely,delz);
   }
 }
 
@@ -263,13 +268,19 @@ void BondChainLink::init_style()
 
 /* ----------------------------------------------------------------------
    every linked partner of an owned bead must be a ghost when the bond list
-   is built. With the granular comm optimisation LIGGGHTS sends bead j when
-   it is within cut/2 + skin/2 + R_j of the subdomain, so cut >= 2*(r_link - R_min)
-   + skin covers a centre distance r_link = 2*R_max + l0 + STRETCH_WARN*2*R_max
-   with a skin to spare (and cut >= r_link + skin without the optimisation); two
-   links when angles need them (newton_bond off).
-   'communicate multi' ignores cutghostuser: there the stock "Bond atoms missing"
-   error is the check
+   is built. LIGGGHTS builds the ghosts (comm->borders) and then the bond and
+   angle lists at each reneighbouring, from the same positions; a partner
+   then stays a ghost until the next one, however far it moves. So only the
+   links at reneighbouring steps count, and for them a centre distance up to
+   r_link = 2*R_max + l0 + STRETCH_WARN*2*R_max (the stretch warning) is
+   covered: an owned bead is inside its subdomain, so its partner is at most
+   r_link beyond the boundary in each dimension, and with the granular comm
+   optimisation (comm.cpp, Comm::decide in comm_I.h) LIGGGHTS sends bead j
+   when it is within cut/2 + skin/2 + R_j of the subdomain. That is
+   cut >= 2*(r_link - R_min) - skin; cut >= r_link for a triclinic box (no
+   optimisation). Two links when angles need them (newton_bond off).
+   'communicate multi' ignores cutghostuser: there the stock "Bond atoms
+   missing" error is the check
 ------------------------------------------------------------------------- */
 
 void BondChainLink::check_ghost_cutoff()
@@ -292,7 +303,7 @@ void BondChainLink::check_ghost_cutoff()
   // so its two end beads, two links apart, must be ghosts of each other.
   const int links_spanned = (atom->nangles > 0 && !force->newton_bond) ? 2 : 1;
   const double r_cover = links_spanned*r_link;
-  const double cut = 2.0*(r_cover - radius_min) + neighbor->skin;
+  const double cut = domain->triclinic ? r_cover : 2.0*(r_cover - radius_min) - neighbor->skin;
 
   if (comm->cutghostuser < cut) {
     if (comm->me == 0) {
@@ -411,14 +422,14 @@ double BondChainLink::single(int type, double rsq, int i, int j, double &fforce)
 {
   const double r = sqrt(rsq);
   const double g = r - (atom->radius[i] + atom->radius[j]);
-  double k_branch,energy;
-  double fr = elastic(type,g,k_branch,energy);
-  if (r > 0.0 && beta[type] > 0.0 && k_branch > 0.0) {   // init_style ensured ghost velocities
+  double gc,gs,gl;
+  double fr = elastic(type,g,gc,gs,gl);
+  if (beta[type] > 0.0 && r > 0.0) {   // init_style ensured ghost velocities
     double **x = atom->x;
     double delx = x[i][0]-x[j][0], dely = x[i][1]-x[j][1], delz = x[i][2]-x[j][2];
     domain->minimum_image(delx,dely,delz);   // the caller's rsq is of the closest image
-    fr += dashpot(type,k_branch,i,j,delx,dely,delz,r);
+    fr += dashpot(type,stiffness(type,g),i,j,delx,dely,delz,r);
   }
   fforce = (r > 0.0) ? fr/r : 0.0;
-  return energy;
+  return energy(type,gc,gs,gl);
 }
