@@ -112,8 +112,11 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                  "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
                  "dump_time": p.dump_time, "restart_time": p.dump_time}
     if case.protocol == "lift":
-        meshes.write_stl(run_dir / "cylinder.stl",
-                         meshes.frustum(radius, radius, 0.0, tube_height), "cylinder")
+        # The tube moves in the lift, where every triangle is moved and tested at every step:
+        # rings up to 8 facet widths tall (smallest angle 7.1 deg, above the deck's curvature
+        # of 6 deg) make the same facets from a third of the triangles of the default aspect.
+        tube = meshes.frustum(radius, radius, 0.0, tube_height, aspect=8.0)
+        meshes.write_stl(run_dir / "cylinder.stl", tube, "cylinder")
         variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
                          lift_speed=p.lift_speed,
                          max_settle_time=p.max_settle_time, max_rest_time=p.max_rest_time)
