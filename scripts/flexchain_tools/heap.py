@@ -18,6 +18,8 @@ import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from flexchain_tools import meshes
 from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
@@ -117,7 +119,11 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         # of 6 deg) make the same facets from a third of the triangles of the default aspect.
         tube = meshes.frustum(radius, radius, 0.0, tube_height, aspect=8.0)
         meshes.write_stl(run_dir / "cylinder.stl", tube, "cylinder")
+        # The lift loads the tube only up to c_zmax + tube_reach: the kept rings reach at least
+        # 2 d0 above the material, which sinks relative to the rising tube.
+        ring_height = float(np.diff(np.unique(tube[..., 2])).max())
         variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
+                         tube_reach=ring_height + 2 * DIAMETER,
                          lift_speed=p.lift_speed,
                          max_settle_time=p.max_settle_time, max_rest_time=p.max_rest_time)
         z_range = (-0.005, 2 * tube_height + 2 * DIAMETER)
