@@ -16,10 +16,10 @@ BEADS = 2000          # 83 chains of 24: 1992 beads
 STEPS = 200
 
 
-def flexchain(*args, cache, timeout=900):
+def flexchain(*args, cache, cwd=REPO_ROOT, timeout=900):
     """scripts/flexchain itself, bootstrap included, with a private packing cache."""
     return subprocess.run([str(REPO_ROOT / "scripts" / "flexchain"), *map(str, args)],
-                          cwd=REPO_ROOT, capture_output=True, text=True, timeout=timeout,
+                          cwd=cwd, capture_output=True, text=True, timeout=timeout,
                           env={**os.environ, "FLEXCHAIN_CACHE_DIR": str(cache)})
 
 
@@ -78,9 +78,12 @@ def test_the_packings_are_cached_and_a_used_folder_is_refused(smoke):
     (beads,) = (top / "cache" / "bench-packings").glob("N1992-M1-*")
     assert json.loads((beads / "packing.json").read_text())["packing"]["beads"] == 1992
 
+    # (a relative --out, from another folder)
     again = flexchain("bench", "--beads", BEADS, "--steps", 20, "--warmup", 0, "--repeats", 1,
-                      "--np", 1, "--cases", "chains", "--out", top / "again", cache=top / "cache")
+                      "--np", 1, "--cases", "chains", "--out", "again", cache=top / "cache",
+                      cwd=top)
     assert again.returncode == 0, again.stderr[-3000:]
+    assert (top / "again" / "bench.json").is_file()
     assert "packing: reusing" in again.stderr and "packing: building" not in again.stderr
 
     before = (top / "out" / "bench.json").read_text()

@@ -90,7 +90,7 @@ def run_measured(command, cwd: Path, output_path: Path, timeout=RUN_TIMEOUT):
 
     The command runs under flexchain_tools.peak_memory, in a process group of its own, so that
     a timeout or an interrupt stops every rank."""
-    peak_file = output_path.with_suffix(".peak_kb")
+    peak_file = output_path.with_suffix(".peak_kb").resolve()   # the command runs in `cwd`
     wrapped = [sys.executable, "-m", "flexchain_tools.peak_memory", str(peak_file)] + [
         str(c) for c in command]
     with open(output_path, "w") as out:
