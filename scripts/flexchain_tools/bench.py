@@ -177,7 +177,8 @@ class Bench:
                             f"(output: {run_dir / 'screen.txt'})")
         if case == "lammps":
             timing = lammps_case.parse_lammps_timing(text)
-            self.versions.setdefault("lammps", lammps_env.lammps_version())
+            if "lammps" not in self.versions:        # `lmp -h` takes seconds: once
+                self.versions["lammps"] = lammps_env.lammps_version()
         else:
             timing = parse_liggghts_timing(text)
             self.versions.setdefault("liggghts", liggghts_version(text))
