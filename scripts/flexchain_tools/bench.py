@@ -26,7 +26,7 @@ import pandas as pd
 
 from flexchain_tools import lammps_case, lammps_env
 from flexchain_tools.atomic import atomic_path, write_text_atomic
-from flexchain_tools.bench_packing import BENCH_DECK, INPUTS, Packing
+from flexchain_tools.bench_packing import BENCH_DECK, INPUTS
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import liggghts_version
 from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops, thermo_tables

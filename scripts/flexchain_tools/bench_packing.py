@@ -123,9 +123,10 @@ def packing(request: PackingRequest, nprocs: int = 2, log=print) -> Packing:
 def _build(request: PackingRequest, work: Path, nprocs: int) -> dict:
     model = read_model_settings()
     diameter, density = model["d0"], model["density"]
-    side = box_side(request.chain_length * (request.beads // request.chain_length), diameter)
     n_chains = request.beads // request.chain_length
-    fill = n_chains * request.chain_length * math.pi * diameter**3 / 6 / (BUILD_PACKING * side**2)
+    beads = n_chains * request.chain_length
+    side = box_side(beads, diameter)
+    fill = beads * math.pi * diameter**3 / 6 / (BUILD_PACKING * side**2)
     box = Box(side, side, 2.0 * fill + 4 * diameter)
     chains = build_chains(n_chains, request.chain_length, box, diameter=diameter,
                           density=density, packing=BUILD_PACKING, seed=request.seed)
