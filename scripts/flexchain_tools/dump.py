@@ -1,9 +1,11 @@
-"""Reading LIGGGHTS text dumps (`dump custom`) into pandas.
+"""Reading LIGGGHTS text dumps into pandas: the beads (`dump custom`) and the links (`dump local`).
 
 A snapshot is the block
     ITEM: TIMESTEP / step / ITEM: NUMBER OF ATOMS / n / ITEM: BOX BOUNDS ... / 3 lines /
     ITEM: ATOMS col1 col2 ... / n rows
-and becomes a DataFrame indexed by the atom id, with the header's column names.
+and becomes a DataFrame indexed by the atom id, with the header's column names. The decks' links
+dump has the same blocks with LINKS in place of ATOMS (`dump_modify links label LINKS`), one row
+per link; read_links names its columns (LINK_COLUMNS).
 """
 import io
 from dataclasses import dataclass
@@ -24,6 +26,26 @@ class Snapshot:
     step: int
     box: np.ndarray          # ((xlo, xhi), (ylo, yhi), (zlo, zhi))
     atoms: pd.DataFrame      # one row per atom, indexed by id, sorted
+
+
+@dataclass
+class LinkSnapshot:
+    step: int
+    box: np.ndarray
+    links: pd.DataFrame      # one row per link, in the dump's order (LINK_COLUMNS)
+    path: Path
+
+    @property
+    def has_ids(self) -> bool:
+        """Whether the rows name their beads (dumps written before the decks dumped the ids
+        hold only dist, eng and force)."""
+        return "batom1" in self.links.columns
+
+    def require_ids(self, purpose="attributing links to beads"):
+        if not self.has_ids:
+            raise DumpError(f"{self.path} has no bead ids (columns {' '.join(self.links.columns)})"
+                            f": {purpose} needs them; dumps of the current decks have batom1 "
+                            "batom2 btype (inputs/heap_output.in): run the case again")
 
 
 @dataclass
@@ -59,8 +81,10 @@ def _number(handle, path, line_no, kind):
                         f"'{line.decode(errors='replace').strip()[:60]}'") from None
 
 
-def index_dump(path) -> list:
-    """The snapshots in a dump: step, atom count, box, columns and where their rows begin."""
+def index_dump(path, label="ATOMS") -> list:
+    """The snapshots in a dump: step, row count, box, columns and where their rows begin.
+
+    `label` is the word of the dump's ITEM lines: ATOMS, or what dump_modify label set."""
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path} does not exist or is not a file")
@@ -81,23 +105,24 @@ def index_dump(path) -> list:
                                 f"'{line.decode(errors='replace').strip()[:60]}', expected "
                                 "'ITEM: TIMESTEP'")
             step = _number(handle, path, line_no + 1, int)
-            _expect(handle, path, line_no + 2, "ITEM: NUMBER OF ATOMS")
+            _expect(handle, path, line_no + 2, f"ITEM: NUMBER OF {label}")
             n_atoms = _number(handle, path, line_no + 3, int)
             _expect(handle, path, line_no + 4, "ITEM: BOX BOUNDS")
             box = np.array([_number(handle, path, line_no + 5 + k, float) for k in range(3)])
             if box.shape != (3, 2):
                 raise DumpError(f"{path}: the box bounds of step {step} are incomplete")
-            header = _expect(handle, path, line_no + 8, "ITEM: ATOMS")
+            header = _expect(handle, path, line_no + 8, f"ITEM: {label}")
             columns = header.split()[2:]
             if not columns:
-                raise DumpError(f"{path}: the ITEM: ATOMS line of step {step} names no columns")
+                raise DumpError(f"{path}: the ITEM: {label} line of step {step} names no "
+                                "columns")
             offset = handle.tell()
             last = b"\n"
             for k in range(n_atoms):
                 row = handle.readline()
                 if not row:
-                    raise DumpError(f"{path} is truncated: step {step} announces {n_atoms} atoms "
-                                    f"but holds only {k}")
+                    raise DumpError(f"{path} is truncated: step {step} announces {n_atoms} "
+                                    f"{label.lower()} but holds only {k}")
                 last = row
             if not last.endswith(b"\n"):
                 raise DumpError(f"{path} is truncated: the last row of step {step} is incomplete")
@@ -119,17 +144,7 @@ def read_snapshot(path, step=None, require=("id", "x", "y", "z")) -> Snapshot:
     `require` names the columns that must be present; `id` becomes the index.
     """
     path = Path(path)
-    entries = index_dump(path)
-    if step is None:
-        entry = entries[-1]
-    else:
-        matches = [entry for entry in entries if entry.step == step]
-        if not matches:
-            steps = [entry.step for entry in entries]
-            shown = ", ".join(map(str, steps[:5] + (["..."] if len(steps) > 10 else [])
-                                  + steps[max(5, len(steps) - 5):]))
-            raise DumpError(f"{path} has no snapshot at step {step}; its steps are {shown}")
-        entry = matches[-1]
+    entry = _pick(path, index_dump(path), step)
     return Snapshot(entry.step, entry.box, _read_atoms(path, entry, require))
 
 
@@ -139,6 +154,50 @@ def read_snapshots(path, require=("id",)) -> dict:
     return {entry.step: _read_atoms(path, entry, require) for entry in index_dump(path)}
 
 
+# The columns of the decks' links dump (inputs/heap_output.in): `compute property/local batom1
+# batom2 btype` and `compute bond/local dist eng force` list the same links in the same order.
+# `force` is the link force along the line of centres, positive when it pushes the beads apart.
+LINK_COLUMNS = {"c_link_atoms[1]": "batom1", "c_link_atoms[2]": "batom2",
+                "c_link_atoms[3]": "btype", "c_links[1]": "dist", "c_links[2]": "eng",
+                "c_links[3]": "force"}
+# Links dumps written before the decks dumped the bead ids.
+OLD_LINK_COLUMNS = {"index": "index", "c_links[1]": "dist", "c_links[2]": "eng",
+                    "c_links[3]": "force"}
+
+
+def read_links(path, step=None) -> LinkSnapshot:
+    """The links at `step` (default: the last snapshot) of a links dump (links/links.<step>.dump).
+
+    Columns: batom1 batom2 (the beads' atom ids) btype dist (centre distance, m) eng (J) force
+    (N, positive = pushing apart); older dumps have index dist eng force (has_ids is False)."""
+    path = Path(path)
+    entry = _pick(path, index_dump(path, label="LINKS"), step)
+    for names in (LINK_COLUMNS, OLD_LINK_COLUMNS):
+        if entry.columns == list(names):
+            break
+    else:
+        raise DumpError(f"{path}: step {entry.step} has the columns {' '.join(entry.columns)}; "
+                        f"a links dump has {' '.join(LINK_COLUMNS)} (or, before the bead ids, "
+                        f"{' '.join(OLD_LINK_COLUMNS)})")
+    links = _read_rows(path, entry).rename(columns=names)
+    for name in ("batom1", "batom2", "btype", "index"):
+        if name in links.columns:
+            links[name] = links[name].astype(np.int64)
+    return LinkSnapshot(entry.step, entry.box, links, path)
+
+
+def _pick(path, entries, step):
+    if step is None:
+        return entries[-1]
+    matches = [entry for entry in entries if entry.step == step]
+    if not matches:
+        steps = [entry.step for entry in entries]
+        shown = ", ".join(map(str, steps[:5] + (["..."] if len(steps) > 10 else [])
+                              + steps[max(5, len(steps) - 5):]))
+        raise DumpError(f"{path} has no snapshot at step {step}; its steps are {shown}")
+    return matches[-1]
+
+
 def _read_atoms(path, entry, require) -> pd.DataFrame:
     required = ["id", *[name for name in require if name != "id"]]
     missing = [name for name in required if name not in entry.columns]
@@ -146,6 +205,15 @@ def _read_atoms(path, entry, require) -> pd.DataFrame:
         raise DumpError(f"{path}: step {entry.step} lacks the column(s) {', '.join(missing)}; "
                         f"it has {' '.join(entry.columns)} (dump custom with "
                         f"{' '.join(required)} is needed)")
+    atoms = _read_rows(path, entry)
+    if atoms["id"].duplicated().any():
+        raise DumpError(f"{path}: step {entry.step} lists an atom id twice")
+    return atoms.set_index("id").sort_index()
+
+
+def _read_rows(path, entry) -> pd.DataFrame:
+    if entry.n_atoms == 0:   # e.g. the links of free beads (M = 1)
+        return pd.DataFrame({name: pd.Series(dtype=float) for name in entry.columns})
     with open(path, "rb") as handle:
         handle.seek(entry.offset)
         rows = b"".join(handle.readline() for _ in range(entry.n_atoms))
@@ -163,7 +231,5 @@ def _read_atoms(path, entry, require) -> pd.DataFrame:
         bad = int(atoms.isna().any(axis=1).to_numpy().argmax()) if len(atoms) else 0
         raise DumpError(f"{path}: step {entry.step} has a row with too few or bad values "
                         f"(line {entry.line + bad}); the file may be truncated or corrupt")
-    if atoms["id"].duplicated().any():
-        raise DumpError(f"{path}: step {entry.step} lists an atom id twice")
-    return atoms.set_index("id").sort_index()
+    return atoms
 
