@@ -1,5 +1,7 @@
-"""Shared fixtures: the LIGGGHTS binary and a runner that executes decks in a temporary folder."""
+"""Shared fixtures: the LIGGGHTS binary, a runner that executes decks in a temporary folder, and
+one quick heap run folder for the tests that read a real run."""
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -7,7 +9,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
-from flexchain_tools.liggghts import LIGGGHTS_BINARY, run_liggghts, thermo_tables  # noqa: E402
+from flexchain_tools.liggghts import (LIGGGHTS_BINARY, REPO_ROOT, run_liggghts,  # noqa: E402
+                                      thermo_tables)
 
 DECKS = Path(__file__).resolve().parent / "decks"
 
@@ -45,3 +48,19 @@ def run_deck(liggghts_binary, tmp_path):
         return DeckRun(workdir, output)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def quick_run(liggghts_binary, tmp_path_factory):
+    """A complete run folder of `heap --preset quick --chain-length 12 --mu 0.3 --np 2`, run once
+    per session (about a minute). Tests read it; one that changes files works on a copy."""
+    out = tmp_path_factory.mktemp("quick_run") / "heap-lift-M12-mu0.3-quick"
+    result = subprocess.run(
+        [sys.executable, "-m", "flexchain_tools", "heap", "--preset", "quick", "--chain-length",
+         "12", "--mu", "0.3", "--np", "2", "--out", str(out)],
+        cwd=REPO_ROOT, capture_output=True, text=True, timeout=900,
+        env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+    if result.returncode != 0:
+        pytest.fail(f"the quick heap run failed (exit {result.returncode}):\n"
+                    f"{result.stderr[-3000:]}")
+    return out
