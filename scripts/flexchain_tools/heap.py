@@ -6,6 +6,7 @@ A run folder holds everything of one case:
   log.liggghts         LIGGGHTS's log; a resumed run writes log.resume<k>.liggghts
   dump/ vtk/ links/ restart/, final.dump, final.restart   what the deck writes
   profile.csv, heap.png  the angle-of-repose measurement
+  chains.pvd, vtp/     the chains for ParaView (paraview.py)
   summary.json         written last and atomically: its presence means the case is complete
 """
 import json
@@ -324,6 +325,8 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
     # In the pour, beads that rolled off the disk lie on the catch plane: not part of the heap.
     min_z = 0.0 if case.protocol == "pour" else None
     measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=0.0)
+    from flexchain_tools.paraview import write_run_paraview   # vtk only when it is needed
+    write_run_paraview(out_dir)   # chains.pvd and vtp/: the chains for ParaView
     timings["analysis_s"] = round(time.monotonic() - t0, 2)
     timings["total_s"] = round(time.monotonic() - started, 2)
     summary = {
