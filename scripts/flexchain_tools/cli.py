@@ -3,10 +3,13 @@ import argparse
 import importlib
 import sys
 
+from flexchain_tools.checkout import require_checkout
 from flexchain_tools.errors import UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
 COMMAND_MODULES = ["heap", "sweep", "bench", "build_chains", "repose", "analyse", "vtp", "test"]
+# The commands that run LIGGGHTS (or the tests) and so need the checkout, not only the package.
+CHECKOUT_COMMANDS = {"heap", "sweep", "bench", "test"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,6 +29,8 @@ def main(argv=None) -> int:
     if extra and not getattr(args, "accepts_extra", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
+        if args.command in CHECKOUT_COMMANDS:
+            require_checkout(args.command)
         return args.func(args, extra) or 0
     except UserError as error:
         print(f"flexchain {args.command}: error: {error}", file=sys.stderr)

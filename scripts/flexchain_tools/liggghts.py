@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from flexchain_tools.checkout import REPO_ROOT
 from flexchain_tools.errors import UserError
 
-REPO_ROOT = Path(__file__).resolve().parents[2]
 LIGGGHTS_BINARY = REPO_ROOT / "build" / "liggghts"
 
 

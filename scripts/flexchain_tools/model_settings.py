@@ -9,9 +9,10 @@ value is replaced by the value defined so far.
 import re
 from pathlib import Path
 
+from flexchain_tools.checkout import REPO_ROOT
 from flexchain_tools.errors import UserError
 
-MODEL_SETTINGS = Path(__file__).resolve().parents[2] / "inputs" / "model.settings"
+MODEL_SETTINGS = REPO_ROOT / "inputs" / "model.settings"
 
 _INDEX = re.compile(r"^\s*variable\s+(\S+)\s+index\s+(.*?)\s*$")
 _REFERENCE = re.compile(r"\$\{([^}]*)\}")
