@@ -1,0 +1,196 @@
+"""inputs/slurm/heap.sbatch under a real SLURM: the test stands up a single-node cluster on
+localhost from Debian's slurm-wlm and munge (installed by scripts/flexchain), submits the job
+with the quick preset on 2 tasks, waits for it and stops the daemons again. SLURM that cannot
+start is a failure with the daemons' logs, never a skip."""
+import json
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from flexchain_tools.liggghts import REPO_ROOT
+
+PROGRAMS = ("mungekey", "munged", "slurmctld", "slurmd", "sbatch", "scontrol", "sinfo")
+JOB_TIMEOUT = 900      # s: the quick preset takes about a minute on 2 ranks
+FINAL_STATES = {"COMPLETED", "FAILED", "CANCELLED", "TIMEOUT", "NODE_FAIL", "OUT_OF_MEMORY",
+                "PREEMPTED", "BOOT_FAIL", "DEADLINE"}
+
+
+def _free_port():
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class LocalSlurm:
+    """munged, slurmctld and slurmd for one node, everything under `root`."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.processes = []
+        self.munge = root / "munge"
+        self.slurm = root / "slurm"
+        self.socket = self.munge / "munge.socket"
+        self.conf = self.slurm / "slurm.conf"
+        self.env = {**os.environ, "SLURM_CONF": str(self.conf)}
+
+    def start(self):
+        for folder in (self.munge, self.slurm / "state", self.slurm / "spool",
+                       self.slurm / "log"):
+            folder.mkdir(parents=True)
+        shutil.chown(self.munge, "munge", "munge")   # munged wants its files its own
+        key = self.munge / "munge.key"
+        subprocess.run(["mungekey", "--create", f"--keyfile={key}"], check=True, user="munge",
+                       group="munge", extra_groups=[], capture_output=True, text=True)
+        self._spawn(["munged", "-F", f"--key-file={key}", f"--socket={self.socket}",
+                     f"--pid-file={self.munge / 'munged.pid'}",
+                     f"--log-file={self.munge / 'munged.log'}",
+                     f"--seed-file={self.munge / 'munged.seed'}"],
+                    user="munge", group="munge", extra_groups=[])
+        self._wait(lambda: self.socket.exists(), 30, "munged did not create its socket")
+        self.conf.write_text(self._conf())
+        log = self.slurm / "log"
+        self._spawn(["slurmctld", "-D", "-f", str(self.conf)], stdout=log / "slurmctld.out")
+        self._spawn(["slurmd", "-D", "-f", str(self.conf)], stdout=log / "slurmd.out")
+        self._wait(self._node_idle, 60, "the node did not become idle")
+
+    def _conf(self) -> str:
+        host = socket.gethostname().split(".")[0]
+        s = self.slurm
+        return "\n".join([
+            "ClusterName=flexchain-test",
+            f"SlurmctldHost={host}(127.0.0.1)",
+            f"SlurmctldPort={_free_port()}", f"SlurmdPort={_free_port()}",
+            "AuthType=auth/munge", f"AuthInfo=socket={self.socket}", "CredType=cred/munge",
+            "SlurmUser=root", "SlurmdUser=root",
+            f"StateSaveLocation={s / 'state'}", f"SlurmdSpoolDir={s / 'spool'}",
+            f"SlurmctldPidFile={s / 'slurmctld.pid'}", f"SlurmdPidFile={s / 'slurmd.pid'}",
+            f"SlurmctldLogFile={s / 'log' / 'slurmctld.log'}",
+            f"SlurmdLogFile={s / 'log' / 'slurmd.log'}",
+            "ProctrackType=proctrack/linuxproc", "TaskPlugin=task/none",
+            "JobAcctGatherType=jobacct_gather/none", "AccountingStorageType=accounting_storage/none",
+            "MpiDefault=none", "ReturnToService=2", "MinJobAge=3600",
+            "SelectType=select/cons_tres", "SelectTypeParameters=CR_Core",
+            "SlurmdParameters=config_overrides",   # CPUs as given, whatever the topology
+            f"NodeName={host} NodeAddr=127.0.0.1 CPUs={os.cpu_count()} State=UNKNOWN",
+            "PartitionName=test Nodes=ALL Default=YES MaxTime=INFINITE State=UP", ""])
+
+    def _spawn(self, command, stdout=None, **options):
+        out = open(stdout, "w") if stdout else subprocess.DEVNULL
+        self.processes.append(subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT,
+                                               stdin=subprocess.DEVNULL, env=self.env,
+                                               **options))
+
+    def _wait(self, ready, timeout, what):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if ready():
+                return
+            dead = [p.args[0] for p in self.processes if p.poll() is not None]
+            if dead:
+                pytest.fail(f"{', '.join(dead)} stopped while SLURM started:\n{self.logs()}")
+            time.sleep(0.5)
+        pytest.fail(f"{what} within {timeout} s:\n{self.logs()}")
+
+    def _node_idle(self):
+        state = self.run(["sinfo", "-h", "-o", "%T"], check=False)
+        return state.returncode == 0 and state.stdout.strip() == "idle"
+
+    def run(self, command, check=True):
+        result = subprocess.run(command, env=self.env, capture_output=True, text=True,
+                                timeout=60)
+        if check and result.returncode != 0:
+            pytest.fail(f"{' '.join(command)} failed: {result.stderr}\n{self.logs()}")
+        return result
+
+    def logs(self) -> str:
+        parts = []
+        for path in sorted(self.root.rglob("*.log")) + sorted(self.root.rglob("*.out")):
+            lines = path.read_text(errors="replace").splitlines()[-25:]
+            parts.append(f"--- {path.name}\n" + "\n".join(lines))
+        return "\n".join(parts)
+
+    def stop(self):
+        for process in reversed(self.processes):   # slurmd, slurmctld, then munged
+            if process.poll() is None:
+                process.terminate()
+                try:
+                    process.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
+
+
+@pytest.fixture(scope="module")
+def slurm():
+    missing = [name for name in PROGRAMS if shutil.which(name) is None]
+    if missing:
+        pytest.fail(f"{', '.join(missing)} not found: scripts/flexchain installs Debian's "
+                    "slurm-wlm and munge (as root)")
+    if os.geteuid() != 0:
+        pytest.fail("a local SLURM needs root here (SlurmUser=root, munged as user munge)")
+    root = Path(tempfile.mkdtemp(prefix="flexchain-slurm-"))
+    root.chmod(0o755)                     # munged, as user munge, reaches its folder
+    cluster = LocalSlurm(root)
+    try:
+        cluster.start()
+        yield cluster
+    finally:
+        cluster.stop()
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def job_fields(cluster, job_id) -> dict:
+    text = cluster.run(["scontrol", "show", "job", "-o", job_id]).stdout
+    return dict(field.split("=", 1) for field in text.split() if "=" in field)
+
+
+def test_the_sbatch_job_runs_a_quick_heap_on_two_tasks(slurm, liggghts_binary):
+    flexchain = REPO_ROOT / ".venv" / "bin" / "flexchain"
+    assert flexchain.is_file(), f"{flexchain} is missing: scripts/flexchain installs it"
+    job_dir = slurm.root / "job"
+    job_dir.mkdir()
+    run_dir = job_dir / "run"
+    submitted = slurm.run([
+        "sbatch", "--parsable", "-n", "2", "--chdir", str(job_dir),
+        "--output", str(job_dir / "job-%j.out"),
+        f"--export=ALL,PRESET=quick,CHAIN_LENGTH=12,MU=0.3,RUN_DIR={run_dir},"
+        f"FLEXCHAIN_REPO={REPO_ROOT}",
+        str(REPO_ROOT / "inputs" / "slurm" / "heap.sbatch")])
+    job_id = submitted.stdout.strip().split(";")[0]
+    deadline = time.monotonic() + JOB_TIMEOUT
+    while True:
+        fields = job_fields(slurm, job_id)
+        if fields["JobState"] in FINAL_STATES:
+            break
+        if time.monotonic() > deadline:
+            slurm.run(["scancel", job_id], check=False)
+            pytest.fail(f"job {job_id} not done after {JOB_TIMEOUT} s "
+                        f"({fields['JobState']}):\n{slurm.logs()}")
+        time.sleep(3)
+    output = (job_dir / f"job-{job_id}.out").read_text(errors="replace")
+    assert fields["JobState"] == "COMPLETED" and fields["ExitCode"] == "0:0", \
+        f"{fields['JobState']} {fields['ExitCode']}\n{output[-3000:]}\n{slurm.logs()}"
+    assert fields["NumTasks"] == "2"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["status"] == "complete"
+    assert summary["inputs"]["nprocs"] == 2 and summary["inputs"]["preset"]["name"] == "quick"
+    assert summary["inputs"]["chain_length"] == 12 and summary["inputs"]["mu"] == 0.3
+    assert summary["outputs"]["status"] == "heap"
+    assert f"angle of repose {summary['outputs']['angle_of_repose_deg']:.1f}" in output
+    assert "on 2 procs" in (run_dir / "log.liggghts").read_text()
+    assert (run_dir / "chains.pvd").is_file()
+    # submitted again, the job finds the complete run and only prints its result
+    again = slurm.run(["sbatch", "--parsable", "--wait", "-n", "2", "--chdir", str(job_dir),
+                       "--output", str(job_dir / "again-%j.out"),
+                       f"--export=ALL,PRESET=quick,RUN_DIR={run_dir},FLEXCHAIN_REPO={REPO_ROOT}",
+                       str(REPO_ROOT / "inputs" / "slurm" / "heap.sbatch")])
+    again_id = again.stdout.strip().split(";")[0]
+    assert job_fields(slurm, again_id)["JobState"] == "COMPLETED"
+    assert "angle of repose" in (job_dir / f"again-{again_id}.out").read_text()
+    assert not list(run_dir.glob("log.resume*"))
