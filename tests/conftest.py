@@ -50,16 +50,21 @@ def run_deck(liggghts_binary, tmp_path):
     return run
 
 
+def flexchain(*args, timeout=600):
+    """Run the Python command line behind scripts/flexchain (the bootstrap is tested elsewhere)
+    with the checkout's package; returns the CompletedProcess (text output)."""
+    return subprocess.run([sys.executable, "-m", "flexchain_tools", *map(str, args)],
+                          cwd=REPO_ROOT, capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+
+
 @pytest.fixture(scope="session")
 def quick_run(liggghts_binary, tmp_path_factory):
     """A complete run folder of `heap --preset quick --chain-length 12 --mu 0.3 --np 2`, run once
     per session (about a minute). Tests read it; one that changes files works on a copy."""
     out = tmp_path_factory.mktemp("quick_run") / "heap-lift-M12-mu0.3-quick"
-    result = subprocess.run(
-        [sys.executable, "-m", "flexchain_tools", "heap", "--preset", "quick", "--chain-length",
-         "12", "--mu", "0.3", "--np", "2", "--out", str(out)],
-        cwd=REPO_ROOT, capture_output=True, text=True, timeout=900,
-        env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+    result = flexchain("heap", "--preset", "quick", "--chain-length", 12, "--mu", 0.3,
+                       "--np", 2, "--out", out, timeout=900)
     if result.returncode != 0:
         pytest.fail(f"the quick heap run failed (exit {result.returncode}):\n"
                     f"{result.stderr[-3000:]}")

@@ -1,10 +1,8 @@
 """`flexchain analyse` and chain_statistics: against brute-force references on a real run, on
 synthetic chains and lattices of known packing, and its errors."""
 import math
-import os
+import re
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pandas as pd
@@ -12,9 +10,10 @@ import pytest
 
 from analysis_reference import (chain_shapes, coordination, data_topology, flex_angles,
                                 link_gaps, lattice_cone)
+from conftest import flexchain
+from repose_reference import dump_text
 from flexchain_tools.chain_statistics import core_packing, snapshot_statistics
 from flexchain_tools.dump import LinkSnapshot, read_links, read_snapshot
-from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.repose import measure_heap
 from flexchain_tools.run_folder import RunFolder
 
@@ -22,12 +21,6 @@ L0, THETA0, DT = 1e-3, 140.0, 2.5e-6     # the quick preset's (model.settings, c
 REQUIRED_COLUMNS = ["step", "time_s", "z_mean", "z_nc_mean", "z_nc_same_chain_mean",
                     "z_nc_other_chain_mean", "z_links_mean", "taut_fraction", "slack_fraction",
                     "touching_fraction", "at_stop_fraction", "core_packing_fraction"]
-
-
-def flexchain(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "flexchain_tools", *map(str, args)],
-                          cwd=REPO_ROOT, capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
 
 
 @pytest.fixture(scope="module")
@@ -195,7 +188,6 @@ def test_analyse_writes_one_row_per_dump(analysed, quick_run):
 
 def test_phases_come_from_the_log(quick_run):
     log = (quick_run / "log.liggghts").read_text()
-    import re
     settled = int(re.search(r"^flexchain: settle at rest at step (\d+)", log, re.M).group(1))
     lift = int(re.search(r"^flexchain: lift by \S+ m in (\d+) steps", log, re.M).group(1))
     finished = int(re.search(r"^flexchain: finished at step (\d+)", log, re.M).group(1))
@@ -241,7 +233,6 @@ def test_a_dump_without_the_columns_is_a_clear_error(quick_run, tmp_path):
     step = RunFolder.open(copy).steps()[-1]
     dump = copy / f"dump/heap.{step}.dump"
     atoms = read_snapshot(dump).atoms
-    from repose_reference import dump_text
     dump.write_text(dump_text({step: atoms[["x", "y", "z"]]}, columns=["id", "x", "y", "z"]))
     _one_line_error(flexchain("analyse", dump), str(dump), "mol", "radius")
 

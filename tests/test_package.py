@@ -130,7 +130,8 @@ def test_the_bootstrap_installs_the_checkout_editable():
     """scripts/flexchain's .venv imports the checkout's own files, from any folder."""
     python = REPO_ROOT / ".venv" / "bin" / "python"
     clean = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    result = subprocess.run([python, "-c", "import flexchain_tools; print(flexchain_tools.__file__)"],
+    result = subprocess.run([python, "-c",
+                             "import flexchain_tools; print(flexchain_tools.__file__)"],
                             cwd="/", capture_output=True, text=True, env=clean)
     assert result.returncode == 0, result.stderr
     assert Path(result.stdout.strip()) == REPO_ROOT / "scripts" / "flexchain_tools" / "__init__.py"

@@ -1,8 +1,5 @@
 """The ParaView files that `heap` writes at the end of a run (and `vtp` on demand), read back
 with vtk and checked against the dumps."""
-import os
-import subprocess
-import sys
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -10,8 +7,8 @@ import pytest
 import vtk
 from vtk.util.numpy_support import vtk_to_numpy
 
+from conftest import flexchain
 from flexchain_tools.dump import read_links, read_snapshot
-from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.run_folder import RunFolder
 
 DT, L0 = 2.5e-6, 1e-3   # the quick preset's
@@ -65,10 +62,7 @@ def test_the_pvd_lists_every_step_at_its_time(quick_run):
 
 
 def test_the_vtp_command_writes_elsewhere(quick_run, tmp_path):
-    result = subprocess.run([sys.executable, "-m", "flexchain_tools", "vtp", str(quick_run),
-                             "--out", str(tmp_path)], cwd=REPO_ROOT, capture_output=True,
-                            text=True, timeout=300,
-                            env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+    result = flexchain("vtp", quick_run, "--out", tmp_path)
     assert result.returncode == 0, result.stderr
     written = sorted(p.name for p in (tmp_path / "vtp").iterdir())
     assert written == sorted(p.name for p in (quick_run / "vtp").iterdir())

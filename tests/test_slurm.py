@@ -73,7 +73,8 @@ class LocalSlurm:
             f"SlurmctldLogFile={s / 'log' / 'slurmctld.log'}",
             f"SlurmdLogFile={s / 'log' / 'slurmd.log'}",
             "ProctrackType=proctrack/linuxproc", "TaskPlugin=task/none",
-            "JobAcctGatherType=jobacct_gather/none", "AccountingStorageType=accounting_storage/none",
+            "JobAcctGatherType=jobacct_gather/none",
+            "AccountingStorageType=accounting_storage/none",
             "MpiDefault=none", "ReturnToService=2", "MinJobAge=3600",
             "SelectType=select/cons_tres", "SelectTypeParameters=CR_Core",
             "SlurmdParameters=config_overrides",   # CPUs as given, whatever the topology
