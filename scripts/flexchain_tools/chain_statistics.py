@@ -25,8 +25,8 @@ from flexchain_tools.repose import measure_heap
 
 # An angle pressed against the stop sits below theta0 by the penalty's give, df / k_theta (a
 # load of 100 bead weights, 0.032 N, against k_theta = 10 N/rad: 0.18 deg). Angles just lifted
-# off the stop pile up above it: in the quick heap at rest, the density of angles over theta0
-# stays above that of the free angles for 0.5 deg (docs/analysis.md), so they count too.
+# off the stop pile up above it: in the quick heap the density of angles over theta0 falls to
+# that of the free angles within 0.1 to 0.5 deg (docs/analysis.md), so those count too.
 STOP_TOLERANCE_DEG = 0.5
 BEAD_COLUMNS = ("mol", "x", "y", "z", "radius")
 

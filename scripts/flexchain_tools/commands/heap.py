@@ -43,7 +43,7 @@ def register(subparsers):
                       help="continue the run in --out from its last restart")
     parser.add_argument("--prepare-only", action="store_true",
                         help="only build the run folder (chains, meshes, deck.vars) and print "
-                             "the mpirun line that runs it, e.g. for inputs/slurm/heap.sbatch")
+                             "the mpirun line that runs it, e.g. for a batch script of your own")
     parser.set_defaults(func=run)
 
 
