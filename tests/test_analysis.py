@@ -147,6 +147,18 @@ def test_contacts_split_by_chain_and_links_by_gap():
     assert stats.summary["n_contacts"] == 2
 
 
+def test_free_beads_have_no_links_angles_or_length():
+    atoms = _beads([(0, 0, 0.001), (0.0019, 0, 0.001), (0.01, 0, 0.001)], [1, 2, 3])
+    empty = _links(np.zeros((0, 2), int), [])
+    stats = snapshot_statistics(atoms, empty, L0, THETA0)
+    assert stats.beads["z_links"].tolist() == [0, 0, 0]
+    assert stats.beads["z_nc_other_chain"].tolist() == [1, 1, 0]
+    assert stats.summary["n_links"] == 0 and math.isnan(stats.summary["taut_fraction"])
+    assert stats.summary["n_angles"] == 0 and math.isnan(stats.summary["at_stop_fraction"])
+    assert stats.chains["end_to_end_m"].tolist() == [0.0, 0.0, 0.0]
+    assert stats.chains["radius_of_gyration_m"].tolist() == [0.0, 0.0, 0.0]
+
+
 @pytest.mark.parametrize("kind, packing", [("sc", math.pi / 6),
                                            ("fcc", math.pi / (3 * math.sqrt(2)))])
 def test_core_packing_of_lattice_cones(kind, packing):

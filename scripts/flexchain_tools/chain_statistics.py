@@ -70,7 +70,7 @@ def snapshot_statistics(atoms, links, l0, theta0_deg, step=0, base_z=0.0,
     beads["z_nc"] = z_same + z_other
     beads["z"] = beads["z_nc"] + z_links
 
-    link_table = _link_table(links.links, first, second, positions, radii, mol, l0)
+    per_link = _link_table(links.links, first, second, positions, radii, mol, l0)
     angles = _flex_angles(first, second, positions, atoms.index.to_numpy(), mol, theta0_deg,
                           stop_tolerance_deg)
     chains = _chain_table(atoms, z_links)
@@ -78,7 +78,7 @@ def snapshot_statistics(atoms, links, l0, theta0_deg, step=0, base_z=0.0,
     heap = measure_heap(heap_beads, base_z=base_z)
     core = core_packing(heap_beads, heap)
 
-    n_links = len(link_table)
+    n_links = len(per_link)
 
     def share(mask):
         return float(mask.mean()) if len(mask) else np.nan
@@ -89,11 +89,11 @@ def snapshot_statistics(atoms, links, l0, theta0_deg, step=0, base_z=0.0,
         "z_nc_same_chain_mean": float(z_same.mean()),
         "z_nc_other_chain_mean": float(z_other.mean()),
         "z_links_mean": float(z_links.mean()),
-        "taut_fraction": share(link_table["state"] == "taut"),
-        "slack_fraction": share(link_table["state"] == "slack"),
-        "touching_fraction": share(link_table["state"] == "touching"),
-        "tension_mean_n": float(link_table["tension_n"].mean()) if n_links else np.nan,
-        "tension_max_n": float(link_table["tension_n"].max()) if n_links else np.nan,
+        "taut_fraction": share(per_link["state"] == "taut"),
+        "slack_fraction": share(per_link["state"] == "slack"),
+        "touching_fraction": share(per_link["state"] == "touching"),
+        "tension_mean_n": float(per_link["tension_n"].mean()) if n_links else np.nan,
+        "tension_max_n": float(per_link["tension_n"].max()) if n_links else np.nan,
         "n_angles": int(len(angles)),
         "at_stop_fraction": share(angles["at_stop"]),
         "flex_angle_mean_deg": float(angles["theta_deg"].mean()) if len(angles) else np.nan,
@@ -103,7 +103,7 @@ def snapshot_statistics(atoms, links, l0, theta0_deg, step=0, base_z=0.0,
         "end_to_end_mean_m": float(chains["end_to_end_m"].mean()),
         "radius_of_gyration_mean_m": float(chains["radius_of_gyration_m"].mean()),
     }
-    return SnapshotStatistics(step, summary, beads, link_table, angles, chains, heap)
+    return SnapshotStatistics(step, summary, beads, per_link, angles, chains, heap)
 
 
 def link_table(atoms, links, l0) -> pd.DataFrame:
