@@ -78,6 +78,7 @@ units          si
 processors     * 1 1
 read_data      chain.data
 variable       gravity index 0.0
+variable       inputs index {REPO_ROOT / 'inputs'}
 include        {REPO_ROOT / 'inputs' / 'model.settings'}
 timestep       2.0e-7
 neigh_modify   every 1 delay 0 check ${{check}}

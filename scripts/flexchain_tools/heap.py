@@ -32,6 +32,10 @@ PROTOCOLS = ("lift", "pour")
 DIAMETER = 2e-3         # d0 (m)
 DENSITY = 7850.0        # steel (kg/m^3)
 BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it reaches ~0.12)
+# The lift deck's settle: the loose fill falls and comes to rest at SETTLE_KN (with the time step
+# that it allows), then relaxes at the run's own stiffness for up to MAX_RELAX_TIME.
+SETTLE_KN = 1.0e4       # N/m
+MAX_RELAX_TIME = 0.1    # s
 
 
 @dataclass(frozen=True)
@@ -58,14 +62,33 @@ PRESETS = {
 }
 
 
+def stable_time_step(kn: float) -> float:
+    """dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead, to two digits (s)."""
+    mass = DENSITY * math.pi * DIAMETER**3 / 6
+    return float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
+
+
 def with_stiffness(preset: Preset, kn: float) -> Preset:
     """The preset at another contact stiffness k_n = k_s (also the links' k_nt2 and k_c), with
     the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead."""
     if not kn > 0:
         raise UserError(f"--kn must be positive (N/m), got {kn}")
-    mass = DENSITY * math.pi * DIAMETER**3 / 6
-    dt = float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
-    return replace(preset, kn=kn, dt=dt)
+    return replace(preset, kn=kn, dt=stable_time_step(kn))
+
+
+@dataclass(frozen=True)
+class SoftSettle:
+    kn: float   # N/m: contacts, and the links' k_nt2 and k_c
+    dt: float   # s
+
+
+def soft_settle(preset: Preset) -> SoftSettle:
+    """The stiffness and time step of the lift deck's settle (phase 1a): SETTLE_KN, or the
+    preset's own stiffness if that is softer. The settled column then relaxes for up to
+    MAX_RELAX_TIME at the preset's stiffness (1b)."""
+    if preset.kn <= SETTLE_KN:
+        return SoftSettle(preset.kn, preset.dt)
+    return SoftSettle(SETTLE_KN, stable_time_step(SETTLE_KN))
 
 
 @dataclass(frozen=True)
@@ -119,15 +142,17 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         # of 6 deg) make the same facets from a third of the triangles of the default aspect.
         tube = meshes.frustum(radius, radius, 0.0, tube_height, aspect=8.0)
         meshes.write_stl(run_dir / "cylinder.stl", tube, "cylinder")
-        # The lift loads the tube only up to c_zmax + tube_reach: the kept rings reach at least
-        # 2 d0 above the material, which sinks relative to the rising tube.
+        # The lift loads, segment by segment, only the rings of the tube that a bead can reach.
         ring_height = float(np.diff(np.unique(tube[..., 2])).max())
+        settle = soft_settle(p)
         variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
-                         tube_reach=ring_height + 2 * DIAMETER,
-                         lift_speed=p.lift_speed,
-                         max_settle_time=p.max_settle_time, max_rest_time=p.max_rest_time)
+                         tube_ring=ring_height, lift_speed=p.lift_speed,
+                         settle_kn=settle.kn, settle_dt=settle.dt,
+                         max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
+                         max_rest_time=p.max_rest_time)
         z_range = (-0.005, 2 * tube_height + 2 * DIAMETER)
-        max_time = p.max_settle_time + tube_height / p.lift_speed + p.max_rest_time
+        max_steps = (p.max_settle_time / settle.dt
+                     + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
     else:
         # A hopper tube above a 60-degree funnel whose orifice (radius 0.75 R) lets chains
         # flow: an orifice of radius 0.4 R (R = 9 mm) jammed chains of 12 beads; the disk has
@@ -150,11 +175,11 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                          disk_mesh="disk.stl", catch_z=catch_z,
                          max_pour_time=p.max_settle_time + p.max_rest_time + 0.5)
         z_range = (catch_z - DIAMETER, hopper_top + 2 * DIAMETER)
-        max_time = p.max_settle_time + p.max_rest_time + 0.5
+        max_steps = (p.max_settle_time + p.max_rest_time + 0.5) / p.dt
     domain = [[-reach, reach], [-reach, reach], list(z_range)]
     write_data_file(chains, run_dir / "chains.data", domain=domain)
     return {"variables": {k: str(v) for k, v in variables.items()},
-            "max_steps": int(max_time / p.dt), "n_beads": chains.n_beads}
+            "max_steps": int(max_steps), "n_beads": chains.n_beads}
 
 
 # --- running ----------------------------------------------------------------------------------
@@ -220,7 +245,9 @@ def resume_points(run_dir: Path, protocol: str) -> list:
     points = [(3, f) for f in newest_first(["rest.a.restart", "rest.b.restart",
                                             "lifted.restart"])]
     points += [(2, f) for f in newest_first(["settled.restart"])]
-    points += [(1, f) for f in newest_first(["settle.a.restart", "settle.b.restart"])]
+    # A restart of the relaxation (1b) resumes the settle from 1a, which finds it at rest.
+    points += [(1, f) for f in newest_first(["relax.a.restart", "relax.b.restart",
+                                            "settle.a.restart", "settle.b.restart"])]
     return points
 
 

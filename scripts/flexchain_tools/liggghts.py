@@ -23,7 +23,12 @@ class LiggghtsError(RuntimeError):
 
 
 def mpirun_prefix(nprocs: int) -> list:
-    """The launcher for `nprocs` ranks: nothing for one rank, else Open MPI's mpirun."""
+    """The launcher for `nprocs` ranks: nothing for one rank, else Open MPI's mpirun.
+
+    Up to one rank per core available to this process, each rank is bound to a core (Open MPI
+    then also polls instead of yielding while it waits for a message). Beyond that the ranks
+    must share cores: --oversubscribe, unbound, yielding when idle. Inside a SLURM job the
+    allocation decides (Open MPI reads it), so mpirun gets only the rank count."""
     if nprocs < 1:
         raise UserError(f"the number of MPI ranks must be at least 1, got {nprocs}")
     if nprocs == 1:
@@ -31,7 +36,12 @@ def mpirun_prefix(nprocs: int) -> list:
     mpirun = shutil.which("mpirun")
     if mpirun is None:
         raise UserError("mpirun not found: install Debian's openmpi-bin")
-    prefix = [mpirun, "-np", str(nprocs), "--oversubscribe"]
+    if "SLURM_JOB_ID" in os.environ:
+        prefix = [mpirun, "-np", str(nprocs)]
+    elif nprocs <= len(os.sched_getaffinity(0)):
+        prefix = [mpirun, "-np", str(nprocs), "--bind-to", "core"]
+    else:
+        prefix = [mpirun, "-np", str(nprocs), "--oversubscribe", "--bind-to", "none"]
     if os.geteuid() == 0:
         prefix.append("--allow-run-as-root")
     return prefix
