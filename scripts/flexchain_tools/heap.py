@@ -196,6 +196,8 @@ class Progress:
         self.every = every
         self.start = time.monotonic()
         self.first_step = None
+        self.last_step = None
+        self.offset = 0          # steps before the deck last reset its step counter
         self.last_print = -math.inf
         self.phase = "setup"
 
@@ -209,6 +211,11 @@ class Progress:
             self.report(int(fields[0]))
 
     def report(self, step):
+        # The lift deck restarts the step count at 0 when the experiment starts, after the settle.
+        if self.last_step is not None and step < self.last_step:
+            self.offset += self.last_step
+        self.last_step = step
+        step += self.offset
         if self.first_step is None:
             self.first_step = step
         now = time.monotonic()

@@ -1,0 +1,94 @@
+"""A heap run survives being killed: --resume continues it from its restarts.
+
+The lift restarts from its start (restart/settled.restart), so a run killed during the lift and
+resumed repeats it exactly: the same heap, bit for bit, as the run that was never stopped.
+"""
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from flexchain_tools.heap import resume_points
+from flexchain_tools.liggghts import REPO_ROOT
+
+CASE = ["--preset", "quick", "--chain-length", 12, "--mu", 0.3, "--np", 2]
+
+
+def heap_command(out, *extra):
+    return [sys.executable, "-m", "flexchain_tools", "heap", *map(str, CASE), "--out", str(out),
+            *extra]
+
+
+def run_heap(out, *extra):
+    result = subprocess.run(heap_command(out, *extra), cwd=REPO_ROOT, capture_output=True,
+                            text=True, timeout=900,
+                            env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+    assert result.returncode == 0, result.stderr[-3000:]
+    return json.loads((out / "summary.json").read_text())
+
+
+def kill_during(out, phase_line, delay_s):
+    """Start the heap in `out`, SIGKILL it and its ranks `delay_s` s after the log shows
+    `phase_line`; return the log up to then."""
+    process = subprocess.Popen(heap_command(out), cwd=REPO_ROOT, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True,
+                               env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+    log = out / "log.liggghts"
+    deadline = time.monotonic() + 600
+    try:
+        while phase_line not in (log.read_text() if log.is_file() else ""):
+            assert process.poll() is None, "the run ended before the phase to interrupt"
+            assert time.monotonic() < deadline, f"no '{phase_line}' within 600 s"
+            time.sleep(0.1)
+        time.sleep(delay_s)
+        assert process.poll() is None, "the run ended before it could be killed"
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    return log.read_text()
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(liggghts_binary, tmp_path_factory):
+    """The quick case run without a stop: (its folder, its summary)."""
+    out = tmp_path_factory.mktemp("faults") / "uninterrupted"
+    return out, run_heap(out)
+
+
+def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tmp_path):
+    out = tmp_path / "killed"
+    # at a random moment of the lift, which takes several seconds of wall time in this preset
+    log = kill_during(out, "flexchain: lift by", random.uniform(0.5, 3.0))
+    assert "flexchain: lift written" not in log, "the lift was over before the kill"
+    assert not (out / "summary.json").exists()
+    assert resume_points(out, "lift")[0] == (2, out / "restart" / "settled.restart")
+    resumed = run_heap(out, "--resume")
+    assert (out / "log.resume1.liggghts").is_file()
+    _, summary = uninterrupted
+    assert resumed["outputs"] == summary["outputs"]
+    assert resumed["timings"]["steps"] < summary["timings"]["steps"]   # no settle again
+
+
+def test_a_truncated_restart_falls_back_to_the_other_one(uninterrupted, tmp_path):
+    out = tmp_path / "truncated"
+    shutil.copytree(uninterrupted[0], out)
+    # Undo the end of the case: the rest phase's two periodic restarts are all that is left.
+    for name in ("summary.json", "final.dump", "final.restart", "restart/lifted.restart"):
+        (out / name).unlink()
+    periodic = [out / "restart" / f"rest.{k}.restart" for k in "ab"]
+    if not all(path.is_file() for path in periodic):
+        pytest.fail("the quick rest phase wrote fewer than two periodic restarts")
+    newest, other = sorted(periodic, key=lambda p: p.stat().st_mtime, reverse=True)
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
+    assert resume_points(out, "lift")[:2] == [(3, newest), (3, other)]
+    resumed = run_heap(out, "--resume")
+    logs = sorted(out.glob("log.resume*.liggghts"))
+    assert f"restart/{newest.name}" in logs[-2].read_text()     # tried first, and refused
+    assert f"restart/{other.name}" in logs[-1].read_text()      # then the other one
+    assert resumed["status"] == "complete"
