@@ -4,11 +4,15 @@ Each phase of the heap decks opens with a "flexchain: <phase> ..." line (settle,
 rest, pour); every `run` after it belongs to it. Prints one row per phase: steps, their share of
 all steps, the summed loop time, bead-steps per second, and the Pair/Bond/Neigh/Comm/Output/Other
 seconds where the runs print their timing breakdown (the lift's segments do; the runs of the
-rest check use `post no` unless the deck gets -var run_post yes).
+rest check use `post no` unless the deck gets -var run_post yes). With the run's summary.json it
+also prints what lies outside the loops: LIGGGHTS's wall time minus the summed loop time, i.e.
+start-up, the set-up of each `run` (the rest checks run one per check) and the restarts written
+between runs. The dumps and periodic restarts written during a run are its Output section.
 
     .venv/bin/python benchmarks/heap_phases.py runs/heap-lift-M12-mu0.3-default
 """
 import argparse
+import json
 import re
 import sys
 from pathlib import Path
@@ -53,6 +57,14 @@ def main():
     table = phase_table("".join(log.read_text(errors="replace") for log in logs))
     pd.set_option("display.width", 160)
     print(table.to_string(float_format=lambda x: f"{x:.4g}"))
+    summary = args.run_dir / "summary.json"
+    if summary.is_file():
+        wall = json.loads(summary.read_text())["timings"]["liggghts_s"]
+        loops = table["loop_s"].sum()
+        output = table["output_s"].sum() if "output_s" in table else float("nan")
+        print(f"LIGGGHTS {wall:.2f} s, loops {loops:.2f} s: outside the loops "
+              f"{wall - loops:.2f} s ({(wall - loops) / loops:.1%} of the loops), "
+              f"Output section {output:.2f} s ({output / loops:.1%})")
 
 
 if __name__ == "__main__":
