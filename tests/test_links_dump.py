@@ -1,4 +1,4 @@
-"""The decks' links dump (inputs/heap_output.in, heap_final.in): the rows of `compute
+"""The decks' links dump (inputs/heap_output.in, heap_dumps.in, heap_final.in): the rows of `compute
 property/local batom1 batom2 btype` and `compute bond/local dist eng force` are the same links in
 the same order, on 1 and 2 ranks with newton_bond off as in the decks; and the reader."""
 import numpy as np
@@ -20,8 +20,10 @@ newton         off
 communicate    single vel yes
 units          si
 read_data      chains.data
+variable       inputs index {REPO_ROOT / 'inputs'}
 include        {REPO_ROOT / 'inputs' / 'model.settings'}
 include        {REPO_ROOT / 'inputs' / 'heap_output.in'}
+include        {REPO_ROOT / 'inputs' / 'heap_dumps.in'}
 fix  floor all wall/gran ${{contact_model}} primitive type 1 zplane 0.0
 fix  tube all wall/gran ${{contact_model}} primitive type 1 zcylinder {RADIUS} 0.0 0.0
 variable       step_now equal step

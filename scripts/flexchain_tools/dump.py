@@ -45,7 +45,7 @@ class LinkSnapshot:
         if not self.has_ids:
             raise DumpError(f"{self.path} has no bead ids (columns {' '.join(self.links.columns)})"
                             f": {purpose} needs them; dumps of the current decks have batom1 "
-                            "batom2 btype (inputs/heap_output.in): run the case again")
+                            "batom2 btype (inputs/heap_output.in, heap_dumps.in): run the case again")
 
 
 @dataclass
