@@ -44,7 +44,8 @@ def test_statistics_match_brute_force_on_the_quick_run(quick_run, which):
     run = RunFolder.open(quick_run)
     phases = run.phases().set_index("phase")
     steps = run.steps()
-    step = {"settled": max(s for s in steps if s <= phases.at["settle", "end_step"]),
+    # the lift deck's first dump is the settled column: the experiment's step 0
+    step = {"settled": steps[0],
             "lift": min(s for s in steps if s > phases.at["lift", "start_step"]),
             "rest": steps[-1]}[which]
     atoms, stats = _statistics(quick_run, step)
@@ -199,13 +200,14 @@ def test_analyse_writes_one_row_per_dump(analysed, quick_run):
 
 
 def test_phases_come_from_the_log(quick_run):
+    # The settle runs before the experiment, on a step count of its own; the lift starts the
+    # experiment at step 0.
     log = (quick_run / "log.liggghts").read_text()
-    settled = int(re.search(r"^flexchain: settle at rest at step (\d+)", log, re.M).group(1))
+    assert re.search(r"^flexchain: settle at rest at step \d+", log, re.M)
     lift = int(re.search(r"^flexchain: lift by \S+ m in (\d+) steps", log, re.M).group(1))
     finished = int(re.search(r"^flexchain: finished at step (\d+)", log, re.M).group(1))
     phases = RunFolder.open(quick_run).phases()
-    assert phases.values.tolist() == [["settle", 0, settled], ["lift", settled, settled + lift],
-                                      ["rest", settled + lift, finished]]
+    assert phases.values.tolist() == [["lift", 0, lift], ["rest", lift, finished]]
 
 
 def test_analyse_a_single_dump_and_the_final_state(quick_run, tmp_path):

@@ -137,7 +137,11 @@ _MARK = re.compile(r"^flexchain: (\w+) ")
 def phase_marks(log_text: str) -> list:
     """(phase, step) of every "flexchain: <phase> ..." line that the decks print, with the step
     of the last thermo row before it (every run prints one at its last step); a line before the
-    first run gets the step of the first row (the step the run starts from)."""
+    first run gets the step of the first row (the step the run starts from).
+
+    The lift deck's settle runs before its experiment, which it starts at step 0 with the line
+    "flexchain: experiment starts at step 0": the marks before that line lie on the settle's own
+    step count (and time step), so only the marks after it are kept."""
     marks, pending = [], []
     width, step = None, None
     for line in log_text.splitlines():
@@ -150,7 +154,9 @@ def phase_marks(log_text: str) -> list:
             pending = []
         else:
             mark = _MARK.match(line)
-            if mark and mark.group(1) != "finished":
+            if mark and mark.group(1) == "experiment":
+                marks, pending, step = [], [], 0
+            elif mark and mark.group(1) != "finished":
                 if step is None:
                     pending.append(mark.group(1))
                 else:
