@@ -181,10 +181,10 @@ def test_analyse_writes_one_row_per_dump(analysed, quick_run):
     steps = sorted(int(p.name.split(".")[1]) for p in (quick_run / "dump").glob("heap.*.dump"))
     assert summary["step"].tolist() == steps
     np.testing.assert_allclose(summary["time_s"], summary["step"] * DT)
-    # every phase of the lift protocol, in order
+    # every phase of the lift's experiment, in order (the dumps start at the settled column)
     phases = summary["phase"].tolist()
     assert [p for k, p in enumerate(phases) if k == 0 or phases[k - 1] != p] == \
-        ["settle", "lift", "rest"]
+        ["lift", "rest"]
     links = pd.read_csv(out / "links.csv")
     assert len(links) == summary["n_links"].sum() and (summary["n_links"] == 660).all()
     assert {"step", "batom1", "batom2", "mol", "gap_m", "state", "tension_n", "z_m"} <= \

@@ -26,11 +26,17 @@ def heap_command(out, *extra):
 
 
 def run_heap(out, *extra):
+    """Run the quick CASE in `out`; return (its summary, what it printed on stderr)."""
     result = subprocess.run(heap_command(out, *extra), cwd=REPO_ROOT, capture_output=True,
                             text=True, timeout=900,
                             env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
     assert result.returncode == 0, result.stderr[-3000:]
-    return json.loads((out / "summary.json").read_text())
+    return json.loads((out / "summary.json").read_text()), result.stderr
+
+
+def the_heap(summary):
+    """A summary's measurement of the heap, without the path of the dump it was measured on."""
+    return {key: value for key, value in summary["outputs"].items() if key != "dump"}
 
 
 def kill_during(out, phase_line, delay_s):
@@ -55,10 +61,10 @@ def kill_during(out, phase_line, delay_s):
 
 
 @pytest.fixture(scope="module")
-def uninterrupted(liggghts_binary, tmp_path_factory):
-    """The quick case run without a stop: (its folder, its summary)."""
-    out = tmp_path_factory.mktemp("faults") / "uninterrupted"
-    return out, run_heap(out)
+def uninterrupted(quick_run):
+    """The quick case run without a stop (conftest's quick_run, the same CASE): (its folder,
+    its summary). The tests copy it before they change anything."""
+    return quick_run, json.loads((quick_run / "summary.json").read_text())
 
 
 def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tmp_path):
@@ -68,10 +74,10 @@ def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tm
     assert "flexchain: lift written" not in log, "the lift was over before the kill"
     assert not (out / "summary.json").exists()
     assert resume_points(out, "lift")[0] == (2, out / "restart" / "settled.restart")
-    resumed = run_heap(out, "--resume")
+    resumed, _ = run_heap(out, "--resume")
     assert (out / "log.resume1.liggghts").is_file()
     _, summary = uninterrupted
-    assert resumed["outputs"] == summary["outputs"]
+    assert the_heap(resumed) == the_heap(summary)
     assert resumed["timings"]["steps"] < summary["timings"]["steps"]   # no settle again
 
 
@@ -87,8 +93,7 @@ def test_a_truncated_restart_falls_back_to_the_other_one(uninterrupted, tmp_path
     newest, other = sorted(periodic, key=lambda p: p.stat().st_mtime, reverse=True)
     newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
     assert resume_points(out, "lift")[:2] == [(3, newest), (3, other)]
-    resumed = run_heap(out, "--resume")
-    logs = sorted(out.glob("log.resume*.liggghts"))
-    assert f"restart/{newest.name}" in logs[-2].read_text()     # tried first, and refused
-    assert f"restart/{other.name}" in logs[-1].read_text()      # then the other one
+    resumed, stderr = run_heap(out, "--resume")
+    assert f"skipped {newest}: LIGGGHTS cannot read it" in stderr
+    assert f"read_restart restart/{other.name}" in (out / "log.resume1.liggghts").read_text()
     assert resumed["status"] == "complete"

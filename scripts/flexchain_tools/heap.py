@@ -37,6 +37,7 @@ BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it 
 # that it allows), then relaxes at the run's own stiffness for up to MAX_RELAX_TIME.
 SETTLE_KN = 1.0e4       # N/m
 MAX_RELAX_TIME = 0.1    # s
+RESTART_CHECK_TIMEOUT = 120.0   # s for serial LIGGGHTS to read a restart (it takes about 1 s)
 
 
 @dataclass(frozen=True)
@@ -311,14 +312,34 @@ def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     return prepared
 
 
-def _resume_attempts(case: HeapCase, out_dir: Path):
+def readable_restart(run_dir: Path, restart: Path) -> bool:
+    """Whether serial LIGGGHTS reads `restart` (inputs/check_restart.in). The decks write every
+    restart under a temporary name first, so a damaged one was damaged afterwards; LIGGGHTS may
+    stop, crash or hang on it, hence the timeout (reading one takes about a second)."""
+    command = liggghts_command(INPUTS / "check_restart.in", 1,
+                               {"restart_in": restart.relative_to(run_dir)}, log_file="none")
+    try:
+        result = subprocess.run(command, cwd=run_dir, capture_output=True, encoding="utf-8",
+                                errors="replace", stdin=subprocess.DEVNULL,
+                                timeout=RESTART_CHECK_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        return False
+    return result.returncode == 0 and "flexchain: restart readable" in result.stdout
+
+
+def _resume_point(case: HeapCase, out_dir: Path):
+    """The stored preparation and the deck variables that continue `out_dir` from its best
+    readable restart (none: from the start)."""
     stored = json.loads((out_dir / "case.json").read_text())
     if stored["case"] != asdict(case):
         raise UserError(f"{out_dir} holds another case ({stored['case']}): resume it with the "
                         "same options, or choose another --out")
-    attempts = [({"from_restart": 1, "restart_in": f"restart/{f.name}", "start_phase": phase},
-                 _next_log_name(out_dir)) for phase, f in resume_points(out_dir, case.protocol)]
-    return stored["prepared"], attempts or [({}, _next_log_name(out_dir))]
+    for phase, restart in resume_points(out_dir, case.protocol):
+        if readable_restart(out_dir, restart):
+            return stored["prepared"], {"from_restart": 1, "start_phase": phase,
+                                        "restart_in": restart.relative_to(out_dir)}
+        print(f"flexchain heap: skipped {restart}: LIGGGHTS cannot read it", file=sys.stderr)
+    return stored["prepared"], {}
 
 
 def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> dict:
@@ -332,21 +353,18 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
     if resume and (out_dir / "summary.json").is_file():
         return json.loads((out_dir / "summary.json").read_text())
     if resume and (out_dir / "case.json").is_file():
-        prepared, attempts = _resume_attempts(case, out_dir)
+        prepared, start = _resume_point(case, out_dir)
+        log_name = _next_log_name(out_dir)
     elif resume and out_dir.exists():
         raise UserError(f"{out_dir} has no case.json: it is not a heap run folder")
     else:
         prepared = create_run_folder(case, out_dir, force)
-        attempts = [({}, "log.liggghts")]
+        start, log_name = {}, "log.liggghts"
 
     timings = {"build_chains_s": prepared["build_chains_s"]}
     t0 = time.monotonic()
-    for extra, log_name in attempts:
-        ok, result = run_deck(case, out_dir, {**prepared["variables"], **extra}, nprocs,
-                              log_name, prepared["max_steps"])
-        # A restart damaged by an interrupted write cannot be read: try the next one.
-        if ok or "restart file" not in result:
-            break
+    ok, result = run_deck(case, out_dir, {**prepared["variables"], **start}, nprocs, log_name,
+                          prepared["max_steps"])
     timings["liggghts_s"] = round(time.monotonic() - t0, 2)
     if not ok:
         raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")
