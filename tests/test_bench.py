@@ -1,5 +1,5 @@
-"""`scripts/flexchain bench`: the smoke run of the issue (every case ran and produced numbers; no
-timing is asserted), the packing cache, the timing parser and bad input."""
+"""`scripts/flexchain bench`: the smoke run (every case ran and produced numbers; no timing is
+asserted), the packing cache, bad input, and the summary, ratios and verdicts on made-up runs."""
 import json
 import math
 import os
@@ -8,8 +8,8 @@ import subprocess
 import pandas as pd
 import pytest
 
-from flexchain_tools.bench import (BREAKDOWN, CASES, mean_contacts, parse_liggghts_timing)
-from flexchain_tools.errors import UserError
+from flexchain_tools.bench import (BREAKDOWN, CASES, format_report, summary_table,
+                                   target_ratios, verdict)
 from flexchain_tools.liggghts import REPO_ROOT
 
 BEADS = 2000          # 83 chains of 24: 1992 beads
@@ -108,32 +108,90 @@ def test_bad_options_are_refused_before_anything_runs(tmp_path, args, message):
     assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
 
 
-LIGGGHTS_TAIL = """\
-Loop time of 0.5 on 2 procs for 200 steps with 1992 atoms, finish time Mon Dec 14 2026
-    Step    Atoms         KinEng           zmax       contacts
-       0     1992              0      0.0220775         1400
-     200     1992  1.0e-07        0.0220775         1600
-Loop time of 1.25 on 2 procs for 400 steps with 1992 atoms, finish time Mon Dec 14 2026
+# --- the tables and the verdict, on made-up runs with known medians ----------------------------
+
+# bead-steps/s and Pair seconds of the three repeats of each case and rank count; the medians
+# (marked) are what the summary must give, whatever the order and the outliers.
+MADE_UP = {
+    ("chains", 1): ([6e6, 100e6, 7e6], [1.0, 0.5, 3.0]),        # median 7e6, pair 1.0
+    ("chains", 2): ([13e6, 11e6, 12e6], [0.6, 0.5, 0.4]),       # 12e6, 0.5
+    ("unlinked", 1): ([7.5e6, 7e6, 8e6], [0.9, 0.9, 0.9]),      # 7.5e6
+    ("unlinked", 2): ([14e6, 14e6, 14e6], [0.5, 0.5, 0.5]),     # 14e6
+    ("stock", 1): ([5e6, 5e6, 5e6], [0.8, 0.7, 0.9]),           # 5e6, pair 0.8
+    ("stock", 2): ([9e6, 9e6, 9e6], [0.4, 0.4, 0.4]),           # 9e6, 0.4
+    ("lammps", 1): ([4e6, 3e6, 5e6], [1.0, 1.0, 1.0]),          # 4e6
+    ("lammps", 2): ([10e6, 10e6, 10e6], [1.0, 1.0, 1.0]),       # 10e6
+}
 
 
-Pair  time (%) = 0.75 (60)
-Bond  time (%) = 0.25 (20)
-Neigh time (%) = 0.01 (0.8)
-Comm  time (%) = 0.1 (8)
-Outpt time (%) = 0.001 (0.08)
-Other time (%) = 0.139 (11.12)
-"""
+def made_up_runs():
+    rows = []
+    for (case, n), (throughputs, pair_times) in reversed(MADE_UP.items()):
+        for repeat, (throughput, pair) in enumerate(zip(throughputs, pair_times), start=1):
+            row = {"case": case, "np": n, "repeat": repeat, "atoms": 1000, "steps": 2000,
+                   "loop_time_s": 1000 * 2000 / throughput, "contact_pairs": 1500.0,
+                   "bead_steps_per_s": throughput, "peak_rss_mb": 50.0 + repeat}
+            row.update({f"{name}_s": 0.01 for name in BREAKDOWN})
+            row["pair_s"] = pair
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
-def test_parse_liggghts_timing_takes_the_last_run():
-    timing = parse_liggghts_timing(LIGGGHTS_TAIL)
-    assert timing["loop_time"] == 1.25 and timing["steps"] == 400
-    assert timing["nprocs"] == 2 and timing["atoms"] == 1992
-    assert timing["breakdown"] == {"pair": 0.75, "bond": 0.25, "neigh": 0.01, "comm": 0.1,
-                                   "output": 0.001, "modify": 0.0, "other": 0.139}
-    assert mean_contacts(LIGGGHTS_TAIL) == 1500.0
+def test_the_summary_holds_the_medians_in_case_order():
+    summary = summary_table(made_up_runs())
+    assert list(zip(summary["case"], summary["np"])) == [(c, n) for c in CASES for n in (1, 2)]
+    assert (summary["repeats"] == 3).all() and (summary["peak_rss_mb"] == 52.0).all()
+    medians = dict(zip(zip(summary["case"], summary["np"]), summary["bead_steps_per_s"]))
+    assert medians == {("chains", 1): 7e6, ("chains", 2): 12e6, ("unlinked", 1): 7.5e6,
+                       ("unlinked", 2): 14e6, ("stock", 1): 5e6, ("stock", 2): 9e6,
+                       ("lammps", 1): 4e6, ("lammps", 2): 10e6}
+    # touching-pair steps per second of Pair time: 1500 pairs * 2000 steps / median Pair time
+    contact = summary.set_index(["case", "np"])["contact_steps_per_pair_s"]
+    assert contact[("chains", 1)] == pytest.approx(3e6)
+    assert contact[("stock", 1)] == pytest.approx(3.75e6)
 
 
-def test_parse_liggghts_timing_refuses_a_log_without_a_finished_run():
-    with pytest.raises(UserError, match="no 'Loop time' line"):
-        parse_liggghts_timing("LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0)\nStep Atoms\n")
+def test_the_ratios_and_their_verdicts():
+    summary = summary_table(made_up_runs())
+    ratios = {r["ratio"]: (r["value"], r["target"])
+              for r in target_ratios(summary, (1, 2), CASES)}
+    expected = {
+        "chains / unlinked throughput, np 1": (7 / 7.5, 0.90),
+        "chains / unlinked throughput, np 2": (12 / 14, 0.90),
+        "chains / stock contact throughput (per touching pair), np 1": (0.8, 0.95),
+        "chains / stock contact throughput (per touching pair), np 2": (0.8, 0.95),
+        "unlinked / stock contact throughput (per touching pair), np 1": (0.8 / 0.9, None),
+        "unlinked / stock contact throughput (per touching pair), np 2": (0.8, None),
+        "chains / lammps throughput, np 1": (1.75, 1.5),
+        "chains / lammps throughput, np 2": (1.2, 1.5),
+        "chains: np 2 / np 1 throughput": (12 / 7, 1.7),
+        "unlinked: np 2 / np 1 throughput": (14 / 7.5, None),
+        "stock: np 2 / np 1 throughput": (1.8, None),
+        "lammps: np 2 / np 1 throughput": (2.5, None),
+    }
+    assert ratios.keys() == expected.keys()
+    for name, (value, target) in expected.items():
+        assert ratios[name][0] == pytest.approx(value) and ratios[name][1] == target, name
+
+    report = {"summary": summary.to_dict(orient="records"),
+              "ratios": target_ratios(summary, (1, 2), CASES)}
+    lines = format_report(report).splitlines()
+    printed = {name: line[len(name) + 2:] for name in ratios for line in lines
+               if line.startswith(f"{name}: ")}
+    assert printed["chains / unlinked throughput, np 1"] == "0.933  (target >= 0.9: met)"
+    assert printed["chains / unlinked throughput, np 2"] == "0.857  (target >= 0.9: NOT met)"
+    assert printed["chains / lammps throughput, np 2"] == "1.200  (target >= 1.5: NOT met)"
+    assert printed["chains: np 2 / np 1 throughput"] == "1.714  (target >= 1.7: met)"
+    assert printed["stock: np 2 / np 1 throughput"] == "1.800"
+
+
+def test_a_ratio_at_its_target_is_met_and_a_missing_case_gives_no_ratio():
+    assert verdict(1.5, 1.5) == "  (target >= 1.5: met)"
+    assert verdict(1.4999, 1.5) == "  (target >= 1.5: NOT met)"
+    assert verdict(0.1, None) == ""
+    runs = made_up_runs()
+    summary = summary_table(runs[runs["case"] != "lammps"])
+    names = [r["ratio"] for r in target_ratios(summary, (1,), ("chains", "unlinked", "stock"))]
+    assert names == ["chains / unlinked throughput, np 1",
+                     "chains / stock contact throughput (per touching pair), np 1",
+                     "unlinked / stock contact throughput (per touching pair), np 1"]

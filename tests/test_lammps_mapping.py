@@ -1,6 +1,6 @@
 """The benchmark's LAMMPS case against the seed's equations, number by number.
 
-Each deck reads a few beads written by lammps_case.write_lammps_data, includes the benchmark's own
+Each deck reads a few beads written by chain_builder.write_data_file, includes the benchmark's own
 styles and coefficients (inputs/bench/lammps_model.in with lammps_case.model_variables, the seed's
 values of inputs/model.settings) and holds the beads at fixed positions (no time integration:
 `run N` only advances the contact history). Forces and torques are dumped at full precision and
@@ -19,7 +19,7 @@ import flex_reference
 from chain_reference import LinkCoeffs, link_force
 from contact_reference import Bead, Material, contact_mass, contact_series, normal_force
 from flexchain_tools import lammps_case, lammps_env
-from flexchain_tools.chain_builder import Box, ChainSet, build_chains
+from flexchain_tools.chain_builder import Box, ChainSet, build_chains, write_data_file
 from flexchain_tools.dump import read_snapshots
 from flexchain_tools.liggghts import thermo_tables
 from flexchain_tools.model_settings import read_model_settings
@@ -59,7 +59,7 @@ def chain_set(positions):
 
 def run_fixed(tmp_path, positions, nsteps=0, commands=""):
     """Run the beads at fixed positions for `nsteps`; return {step: frame by id}."""
-    lammps_case.write_lammps_data(chain_set(positions), tmp_path / "beads.data")
+    write_data_file(chain_set(positions), tmp_path / "beads.data")
     variables = {"data": tmp_path / "beads.data", **lammps_case.model_variables(MODEL, tmp_path)}
     (tmp_path / "in.deck").write_text(HEADER + commands + DUMP + f"run {nsteps}\n")
     lammps_env.run_lammps(tmp_path / "in.deck", tmp_path, variables=variables, timeout=120)
@@ -288,7 +288,7 @@ def test_ghost_cutoff_covers_a_stretched_link_across_ranks(tmp_path):
     left of it reaches 3.35 mm into the other rank. The case's cutoff (the table's end, 3.5 mm)
     runs it; LAMMPS's own contact cutoff 2R + skin = 2.5 mm loses the partner."""
     positions = [[[-3.45e-3, 0.0, 0.01], [-0.05e-3, 0.0, 0.01], [3.35e-3, 0.0, 0.01]]]
-    lammps_case.write_lammps_data(chain_set(positions), tmp_path / "chain.data")
+    write_data_file(chain_set(positions), tmp_path / "chain.data")
     variables = lammps_case.case_variables(tmp_path / "chain.data", tmp_path, steps=0, warmup=0,
                                            half_width=0.02, grid=(2, 1))
     assert variables["comm_cutoff"] == pytest.approx(D0 + L0 + D0 / 4)

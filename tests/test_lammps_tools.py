@@ -1,6 +1,5 @@
-"""The tools around the LAMMPS case: timing parser, tables, parameters, environment, errors."""
-import math
-
+"""The tools around the LAMMPS case: tables, parameters, environment, errors (its output is read
+by run_log: tests/test_run_log.py)."""
 import numpy as np
 import pytest
 
@@ -9,69 +8,6 @@ from flexchain_tools.errors import UserError
 from flexchain_tools.model_settings import read_model_settings
 
 MODEL = read_model_settings()
-
-# The end of a real log: LAMMPS 22 Jul 2025 update 4, in.bench_lammps, 84 chains of 24 beads on
-# 2 ranks, `run 200` then `run 2000` (shortened: the Nlocal/Histogram block of the first run).
-LOG = """\
-  200        2016   8.1663899e-08
-Loop time of 0.0565266 on 2 procs for 200 steps with 2016 atoms
-
-45.5% CPU use with 2 MPI tasks x 1 OpenMP threads
-
-MPI task timing breakdown:
-Section |  min time  |  avg time  |  max time  |%varavg| %total
----------------------------------------------------------------
-Pair    | 0.0014025  | 0.001508   | 0.0016134  |   0.3 |  2.67
-Bond    | 0.0091632  | 0.009227   | 0.0092908  |   0.1 | 16.32
-Neigh   | 0          | 0          | 0          |   0.0 |  0.00
-Comm    | 0.037238   | 0.037429   | 0.03762    |   0.1 | 66.21
-Output  | 3.3999e-05 | 4.1058e-05 | 4.8117e-05 |   0.0 |  0.07
-Modify  | 0.0071807  | 0.0073265  | 0.0074722  |   0.2 | 12.96
-Other   |            | 0.0009952  |            |       |  1.76
-
-Neighbor list builds = 0
-Dangerous builds = 0
-run             ${steps}
-run             2000
-Generated 0 of 0 mixed pair_coeff terms from geometric mixing rule
-Per MPI rank memory allocation (min/avg/max) = 19.55 | 19.55 | 19.55 Mbytes
-   Step        Atoms        KinEng
-       200        2016   8.1663899e-08
-      2200        2016   9.8813316e-06
-Loop time of 0.613173 on 2 procs for 2000 steps with 2016 atoms
-
-34.2% CPU use with 2 MPI tasks x 1 OpenMP threads
-
-MPI task timing breakdown:
-Section |  min time  |  avg time  |  max time  |%varavg| %total
----------------------------------------------------------------
-Pair    | 0.01386    | 0.014869   | 0.015878   |   0.8 |  2.42
-Bond    | 0.094141   | 0.094732   | 0.095324   |   0.2 | 15.45
-Neigh   | 0          | 0          | 0          |   0.0 |  0.00
-Comm    | 0.38284    | 0.3947     | 0.40656    |   1.9 | 64.37
-Output  | 9.4168e-05 | 0.00029214 | 0.00049011 |   0.0 |  0.05
-Modify  | 0.071154   | 0.075282   | 0.079411   |   1.5 | 12.28
-Other   |            | 0.0333     |            |       |  5.43
-
-Nlocal:           1008 ave        1018 max         998 min
-Histogram: 1 0 0 0 0 0 0 0 0 1
-Total wall time: 0:00:01
-"""
-
-
-def test_parse_lammps_timing_takes_the_last_run():
-    assert lammps_case.parse_lammps_timing(LOG) == {
-        "loop_time": 0.613173, "nprocs": 2, "steps": 2000, "atoms": 2016,
-        "breakdown": {"pair": 0.014869, "bond": 0.094732, "neigh": 0.0, "comm": 0.3947,
-                      "output": 0.00029214, "modify": 0.075282, "other": 0.0333}}
-
-
-def test_parse_lammps_timing_refuses_unfinished_logs():
-    with pytest.raises(UserError, match="no 'Loop time of"):
-        lammps_case.parse_lammps_timing(LOG[:LOG.index("Loop time")])
-    cut = LOG[:LOG.rindex("Modify  |")]
-    with pytest.raises(UserError, match="lacks the timing of modify, other"):
-        lammps_case.parse_lammps_timing(cut)
 
 
 def test_tables_have_their_kinks_on_nodes(tmp_path):
@@ -100,11 +36,16 @@ def test_grids_for_other_parameters():
         lammps_case.angle_grid(140.0001)
 
 
-def test_parameters_of_the_seed():
+def test_parameters_of_the_model():
+    # by hand: a steel bead of 2 mm is 7850 kg/m^3 * 4.18879e-9 m^3 = 3.28820e-5 kg; the dashpot
+    # of damping ratio 0.2 at k_n = 1e6 N/m is 0.2 * 2 * sqrt(3.28820e-5 kg * 1e6 N/m) = 2.29371
+    # N s/m, and the tangential one (beta_t = beta_n, k_t = k_n) is as large: x_gamma_t = 1
     mass = lammps_case.bead_mass(MODEL)
+    assert mass == pytest.approx(3.28820e-5, rel=1e-5)
     p = lammps_case.lammps_parameters(MODEL, mass)
-    assert p["eta_n"] == pytest.approx(2 * 0.2 * math.sqrt(mass * 1e6))   # 2.29 N s/m
+    assert p["eta_n"] == pytest.approx(2.29371, rel=1e-5)
     assert p["xt"] == pytest.approx(1.0)
+    assert p["bead_mass"] == mass
     assert (p["k_roll"], p["mu_roll"], p["k_roll_wall"], p["mu_roll_wall"]) == (4e6, 1.0, 1e6, 0.5)
     assert p["comm_cutoff"] == pytest.approx(3.5e-3)
     with pytest.raises(UserError, match="beta_t > 0 needs beta_n > 0"):

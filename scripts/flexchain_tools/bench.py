@@ -29,17 +29,15 @@ from flexchain_tools.atomic import atomic_path, write_text_atomic
 from flexchain_tools.bench_packing import BENCH_DECK, INPUTS
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import liggghts_version
-from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops, thermo_tables
+from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
+from flexchain_tools.run_log import SECTIONS, failure, last_run_timing, thermo_tables
 
 SCRIPTS = REPO_ROOT / "scripts"
 CASES = ("chains", "unlinked", "stock", "lammps")
 # Which packing each case runs on: the chains, or as many beads settled without links.
 CASE_PACKING = {"chains": "chains", "lammps": "chains", "unlinked": "beads", "stock": "beads"}
 RUN_TIMEOUT = 3600.0   # s, one run of one case
-# The LIGGGHTS timing summary's sections and LAMMPS's, under common names.
-LIGGGHTS_SECTIONS = {"Pair": "pair", "Bond": "bond", "Neigh": "neigh", "Comm": "comm",
-                     "Outpt": "output", "Modfy": "modify", "Other": "other"}
-BREAKDOWN = ("pair", "bond", "neigh", "comm", "output", "modify", "other")
+BREAKDOWN = SECTIONS     # the timing sections of both codes, under common names
 
 
 @dataclass(frozen=True)
@@ -110,21 +108,6 @@ def run_measured(command, cwd: Path, output_path: Path, timeout=RUN_TIMEOUT):
     return code, peak
 
 
-def parse_liggghts_timing(log_text: str) -> dict:
-    """Loop time, steps, atoms and the section times (s) of the last run in a LIGGGHTS log."""
-    loops = run_loops(log_text)
-    if not loops:
-        raise UserError("no 'Loop time' line in the LIGGGHTS output")
-    loop_time, nprocs, steps, atoms = loops[-1]
-    last = log_text[log_text.rindex("Loop time of"):]
-    breakdown = dict.fromkeys(BREAKDOWN, 0.0)
-    for name, seconds in re.findall(r"^(\w+) +time \(%\) = (\S+) \(", last, re.MULTILINE):
-        if name in LIGGGHTS_SECTIONS:
-            breakdown[LIGGGHTS_SECTIONS[name]] = float(seconds)
-    return {"loop_time": loop_time, "nprocs": nprocs, "steps": steps, "atoms": atoms,
-            "breakdown": breakdown}
-
-
 def mean_contacts(log_text: str) -> float:
     """The mean touching-pair count over the last run's thermo rows: the bench decks print it
     as the thermo column `v_contacts` (LIGGGHTS shortens the header to `contacts`)."""
@@ -156,7 +139,7 @@ class Bench:
 
     def _lammps_command(self, nprocs, run_dir):
         packing = self.packings[CASE_PACKING["lammps"]]
-        return lammps_case.bench_command(packing.path("packing.lammps.data"), run_dir,
+        return lammps_case.bench_command(packing.path("packing.data"), run_dir,
                                          nprocs=nprocs, steps=self.options.steps,
                                          warmup=self.options.warmup,
                                          half_width=packing.half_width)
@@ -170,17 +153,16 @@ class Bench:
             command = self._liggghts_command(case, nprocs)
         code, peak = run_measured(command, run_dir, run_dir / "screen.txt")
         text = (run_dir / "screen.txt").read_text(errors="replace")
-        error = re.search(r"^ERROR.*$", text, re.MULTILINE)
-        if code != 0 or error:
-            reason = error.group(0) if error else f"exit code {code}"
+        program = "LAMMPS" if case == "lammps" else "LIGGGHTS"
+        reason = failure(text, code, program)
+        if reason:
             raise UserError(f"bench case {case} on {nprocs} rank(s) failed: {reason} "
                             f"(output: {run_dir / 'screen.txt'})")
+        timing = last_run_timing(text, program)
         if case == "lammps":
-            timing = lammps_case.parse_lammps_timing(text)
             if "lammps" not in self.versions:        # `lmp -h` takes seconds: once
                 self.versions["lammps"] = lammps_env.lammps_version()
         else:
-            timing = parse_liggghts_timing(text)
             self.versions.setdefault("liggghts", liggghts_version(text))
         if timing["steps"] != self.options.steps or timing["nprocs"] != nprocs:
             raise UserError(f"bench case {case}: the last run has {timing['steps']} steps on "
@@ -221,53 +203,10 @@ class Bench:
             rows.append(row)
         return pd.DataFrame(rows)
 
-    def summary_table(self) -> pd.DataFrame:
-        """The median over the repeats of each case and rank count."""
-        runs = self.runs_table()
-        columns = (["atoms", "steps", "contact_pairs", "loop_time_s", "bead_steps_per_s",
-                    "peak_rss_mb"] + [f"{n}_s" for n in BREAKDOWN])
-        summary = runs.groupby(["case", "np"], sort=False)[columns].median()
-        summary.insert(0, "repeats", runs.groupby(["case", "np"], sort=False).size())
-        # contact throughput: touching-pair steps per second of Pair time
-        summary["contact_steps_per_pair_s"] = (summary["contact_pairs"] * summary["steps"]
-                                               / summary["pair_s"])
-        order = {case: i for i, case in enumerate(CASES)}
-        summary = summary.reset_index()
-        summary["_order"] = summary["case"].map(order)
-        return summary.sort_values(["_order", "np"]).drop(columns="_order").reset_index(drop=True)
-
-    def ratios(self, summary: pd.DataFrame) -> list:
-        """The issue's ratios, each from medians of this run: (name, value, target or None)."""
-        def median(case, n, column="bead_steps_per_s"):
-            row = summary[(summary["case"] == case) & (summary["np"] == n)]
-            return float(row[column].iloc[0]) if len(row) else None
-
-        found = []
-
-        def add(name, a, b, target):
-            if a is not None and b is not None:
-                found.append({"ratio": name, "value": a / b, "target": target})
-
-        for n in self.options.nprocs:
-            add(f"chains / unlinked throughput, np {n}", median("chains", n),
-                median("unlinked", n), 0.90)
-            contact = "contact_steps_per_pair_s"
-            add(f"chains / stock contact throughput (per touching pair), np {n}",
-                median("chains", n, contact), median("stock", n, contact), 0.95)
-            add(f"unlinked / stock contact throughput (per touching pair), np {n}",
-                median("unlinked", n, contact), median("stock", n, contact), None)
-            add(f"chains / lammps throughput, np {n}", median("chains", n), median("lammps", n),
-                1.5)
-        for n in self.options.nprocs:
-            if n > 1 and 1 in self.options.nprocs:
-                for case in self.options.cases:
-                    add(f"{case}: np {n} / np 1 throughput", median(case, n), median(case, 1),
-                        1.7 if case == "chains" else None)
-        return found
-
     def write(self, command_line: str) -> dict:
-        summary = self.summary_table()
-        ratios = self.ratios(summary)
+        runs = self.runs_table()
+        summary = summary_table(runs)
+        ratios = target_ratios(summary, self.options.nprocs, self.options.cases)
         report = {
             "command": command_line,
             "machine": machine_facts(),
@@ -278,15 +217,69 @@ class Bench:
                          for name, p in self.packings.items()},
             "summary": summary.to_dict(orient="records"),
             "ratios": ratios,
-            "runs": self.runs_table().to_dict(orient="records"),
+            "runs": runs.to_dict(orient="records"),
         }
         with atomic_path(self.out / "bench.csv") as temporary:
             summary.to_csv(temporary, index=False, float_format="%.6g")
         with atomic_path(self.out / "runs.csv") as temporary:
-            self.runs_table().to_csv(temporary, index=False, float_format="%.6g")
+            runs.to_csv(temporary, index=False, float_format="%.6g")
         # bench.json last: its presence means the benchmark is complete.
         write_text_atomic(self.out / "bench.json", json.dumps(report, indent=2) + "\n")
         return report
+
+
+def summary_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """The median over the repeats of each case and rank count of a runs table (one row per run,
+    the columns of Bench.runs_table), in the order of CASES, then by rank count."""
+    columns = (["atoms", "steps", "contact_pairs", "loop_time_s", "bead_steps_per_s",
+                "peak_rss_mb"] + [f"{n}_s" for n in BREAKDOWN])
+    summary = runs.groupby(["case", "np"], sort=False)[columns].median()
+    summary.insert(0, "repeats", runs.groupby(["case", "np"], sort=False).size())
+    # contact throughput: touching-pair steps per second of Pair time
+    summary["contact_steps_per_pair_s"] = (summary["contact_pairs"] * summary["steps"]
+                                           / summary["pair_s"])
+    order = {case: i for i, case in enumerate(CASES)}
+    summary = summary.reset_index()
+    summary["_order"] = summary["case"].map(order)
+    return summary.sort_values(["_order", "np"]).drop(columns="_order").reset_index(drop=True)
+
+
+def target_ratios(summary: pd.DataFrame, nprocs, cases) -> list:
+    """The ratios of docs/bench.md from a summary table's medians, each {ratio, value, target}
+    (target None: reported, not judged); a ratio whose cases did not run is left out."""
+    def median(case, n, column="bead_steps_per_s"):
+        row = summary[(summary["case"] == case) & (summary["np"] == n)]
+        return float(row[column].iloc[0]) if len(row) else None
+
+    found = []
+
+    def add(name, a, b, target):
+        if a is not None and b is not None:
+            found.append({"ratio": name, "value": a / b, "target": target})
+
+    contact = "contact_steps_per_pair_s"
+    for n in nprocs:
+        add(f"chains / unlinked throughput, np {n}", median("chains", n),
+            median("unlinked", n), 0.90)
+        add(f"chains / stock contact throughput (per touching pair), np {n}",
+            median("chains", n, contact), median("stock", n, contact), 0.95)
+        add(f"unlinked / stock contact throughput (per touching pair), np {n}",
+            median("unlinked", n, contact), median("stock", n, contact), None)
+        add(f"chains / lammps throughput, np {n}", median("chains", n), median("lammps", n),
+            1.5)
+    for n in nprocs:
+        if n > 1 and 1 in nprocs:
+            for case in cases:
+                add(f"{case}: np {n} / np 1 throughput", median(case, n), median(case, 1),
+                    1.7 if case == "chains" else None)
+    return found
+
+
+def verdict(value: float, target) -> str:
+    """'', or whether a ratio meets its target (at least the target)."""
+    if target is None:
+        return ""
+    return f"  (target >= {target:g}: {'met' if value >= target else 'NOT met'})"
 
 
 def machine_facts() -> dict:
@@ -316,8 +309,6 @@ def format_report(report: dict) -> str:
                      + f" {row['peak_rss_mb']:8.1f}")
     lines.append("")
     for ratio in report["ratios"]:
-        target = ratio["target"]
-        verdict = "" if target is None else (
-            f"  (target >= {target:g}: {'met' if ratio['value'] >= target else 'NOT met'})")
-        lines.append(f"{ratio['ratio']}: {ratio['value']:.3f}{verdict}")
+        lines.append(f"{ratio['ratio']}: {ratio['value']:.3f}"
+                     f"{verdict(ratio['value'], ratio['target'])}")
     return "\n".join(lines)

@@ -7,10 +7,12 @@ STIFF_SETTLE_TIME at the model's own stiffness, which releases the soft overlaps
 cases use a packing of their own (M = 1, as many beads): removing the links from the settled
 chains would release the link tension that holds their contacts (nearly 90% open within 1000
 steps). The cache folder holds
-  packing.data            the settled beads (LIGGGHTS, atom_style hybrid granular molecular)
-  packing.lammps.data     the same for LAMMPS (atom_style hybrid sphere angle)
+  packing.data            the settled beads, read by LIGGGHTS (atom_style hybrid granular
+                          molecular) and LAMMPS (atom_style hybrid sphere angle) alike
   packing.json            what was built, written last: its presence means the cache is complete
-in a folder named after a hash of the request and of the files that shape the result.
+in a folder named after a hash of the request and of the files that shape the result, under
+cache_root(): $FLEXCHAIN_CACHE_DIR, else $XDG_CACHE_HOME/flexchain, else ~/.cache/flexchain (the
+rule of the build's tarball cache too, CMakeLists.txt).
 """
 import hashlib
 import json
@@ -23,24 +25,23 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.chain_builder import Box, build_chains, write_data_file
+from flexchain_tools.chain_builder import (BUILD_PACKING, Box, bead_volume, build_chains,
+                                           write_data_file)
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
-from flexchain_tools.lammps_case import write_lammps_data
-from flexchain_tools.liggghts import REPO_ROOT, LiggghtsError, run_liggghts, thermo_tables
+from flexchain_tools.liggghts import REPO_ROOT, run_liggghts
 from flexchain_tools.model_settings import MODEL_SETTINGS, read_model_settings
+from flexchain_tools.run_log import LiggghtsError, thermo_tables
 
 INPUTS = REPO_ROOT / "inputs"
 BENCH_DECK = INPUTS / "bench" / "in.bench"
 SETTLED_PACKING = 0.6     # volume fraction assumed when sizing the box
-BUILD_PACKING = 0.12      # volume fraction at which the builder grows chains
 SETTLE_KN = 1.0e4         # N/m, with the links' k_nt2 and k_c
 SETTLE_DT = 8.0e-6        # s: 0.2*sqrt(m/(2 k)) at k = 1e4 N/m
 STIFF_SETTLE_TIME = 0.05  # s at the model's stiffness after the soft settle
 # Files whose content shapes the packing: a change to any of them makes a new cache entry.
 TOOLS = REPO_ROOT / "scripts" / "flexchain_tools"
-SHAPING_FILES = (BENCH_DECK, MODEL_SETTINGS, Path(__file__), TOOLS / "chain_builder.py",
-                 TOOLS / "lammps_case.py")
+SHAPING_FILES = (BENCH_DECK, MODEL_SETTINGS, Path(__file__), TOOLS / "chain_builder.py")
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,13 @@ class Packing:
 
 
 def cache_root() -> Path:
-    return Path(os.environ.get("FLEXCHAIN_CACHE_DIR", Path.home() / ".cache" / "flexchain"))
+    """$FLEXCHAIN_CACHE_DIR, else $XDG_CACHE_HOME/flexchain, else ~/.cache/flexchain (unset and
+    empty variables alike are skipped, as CMakeLists.txt does for the tarball cache)."""
+    if os.environ.get("FLEXCHAIN_CACHE_DIR"):
+        return Path(os.environ["FLEXCHAIN_CACHE_DIR"])
+    if os.environ.get("XDG_CACHE_HOME"):
+        return Path(os.environ["XDG_CACHE_HOME"]) / "flexchain"
+    return Path.home() / ".cache" / "flexchain"
 
 
 def _cache_key(request: PackingRequest) -> str:
@@ -85,7 +92,7 @@ def _cache_key(request: PackingRequest) -> str:
 def box_side(beads: int, diameter: float) -> float:
     """The side of a square box that the settled beads fill to half its side (m), rounded up to
     a millimetre: a heap-like bed, several layers deep."""
-    volume = beads * math.pi * diameter**3 / 6 / SETTLED_PACKING
+    volume = beads * bead_volume(diameter) / SETTLED_PACKING
     return math.ceil((2.0 * volume) ** (1 / 3) * 1e3) / 1e3
 
 
@@ -126,7 +133,7 @@ def _build(request: PackingRequest, work: Path, nprocs: int) -> dict:
     n_chains = request.beads // request.chain_length
     beads = n_chains * request.chain_length
     side = box_side(beads, diameter)
-    fill = beads * math.pi * diameter**3 / 6 / (BUILD_PACKING * side**2)
+    fill = beads * bead_volume(diameter) / (BUILD_PACKING * side**2)
     box = Box(side, side, 2.0 * fill + 4 * diameter)
     chains = build_chains(n_chains, request.chain_length, box, diameter=diameter,
                           density=density, packing=BUILD_PACKING, seed=request.seed)
@@ -143,7 +150,6 @@ def _build(request: PackingRequest, work: Path, nprocs: int) -> dict:
     half = side / 2 + diameter
     domain = [[-half, half], [-half, half], [-diameter, 2.0 * height + 2 * diameter]]
     write_data_file(settled, work / "packing.data", domain=domain)
-    write_lammps_data(settled, work / "packing.lammps.data", domain=domain)
     kinetic = _last_thermo(work / "log.settle-stiff", "KinEng")
     return {"beads": settled.n_beads, "chains": n_chains, "chain_length": request.chain_length,
             "half_width": side / 2, "height": height, "kinetic_energy": kinetic}

@@ -2,10 +2,18 @@
 
 Chains grow as random walks, all chains one bead per round, vectorised over the chains. Each new
 bead sits one bond length `diameter + gap` from the tip, in a direction drawn uniformly on the
-spherical cap that keeps the bend angle at the tip at least `theta0`. A candidate is accepted if it
-lies inside the container and overlaps no placed bead (a cell grid of side one diameter: only the
-27 surrounding cells are searched) and no candidate accepted in the same round (a KD-tree of that
-round's candidates). A chain whose tip keeps failing backs off one bead at a time and, after too
+spherical cap that keeps the bend angle at the tip at least `theta0`: the turn t between a link
+and the previous one (t = 180 deg - bend angle) has the density
+    p(t) = sin(t) / (1 - cos(t_max))  on  0 <= t <= t_max = 180 deg - theta0,
+i.e. cos(t) is uniform on [cos(t_max), 1], with the mean (sin t_max - t_max cos t_max)/(1 - cos
+t_max): 26.4 deg for theta0 = 140 deg; the twist about the previous link is uniform. The second
+bead's direction is uniform on the sphere. The accepted beads follow p(t) where rejections are
+rare (a dilute fill); where they are common, which candidates survive depends on their
+direction (200 chains of 12 at a packing of 0.15: a mean turn of 28.2 deg).
+
+A candidate is accepted if it lies inside the container and overlaps no placed bead (a cell grid
+of side one diameter: only the 27 surrounding cells are searched) and no candidate accepted in
+the same round (a KD-tree of that round's candidates). A chain whose tip keeps failing backs off one bead at a time and, after too
 many back-offs, starts again near the top of the region. The chains start below the height that
 holds them at the requested packing fraction; when progress stalls that top rises by a diameter,
 up to the container's height. The number of rounds is bounded, so it never hangs.
@@ -22,12 +30,9 @@ from scipy.spatial import cKDTree
 from flexchain_tools.atomic import atomic_path
 from flexchain_tools.errors import UserError
 
-# The Atoms columns that read_data expects for `atom_style hybrid granular molecular` in LIGGGHTS
-# 3.8: AtomVecHybrid::data_atom reads id type x y z, then each sub-style in order its own values,
-# AtomVecSphere::data_atom_hybrid "diameter density" and AtomVecMolecular::data_atom_hybrid
-# "molecule".
-ATOM_COLUMNS = ("id", "type", "x", "y", "z", "diameter", "density", "molecule")
-
+# The volume fraction at which the workflows (heap, bench packing) grow their chains, loose enough
+# for the growth to finish quickly; the builder reaches a little more (~0.12).
+BUILD_PACKING = 0.1
 CELL_CAPACITY = 8          # centres at least one diameter apart: at most 8 in a cube of side d
 CANDIDATES_PER_ROUND = 4   # proposals per chain and round, more when few chains are left:
 CANDIDATES_PER_ROUND_MAX = 16
@@ -426,6 +431,10 @@ def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom
     `domain` is the simulation box ((xlo, xhi), (ylo, yhi), (zlo, zhi)) in m; by default the
     container widened by one bead diameter. Bond and angle types are declared even without bonds
     (M = 1), so that one deck reads every chain length. The file appears atomically.
+    The Atoms lines are `id type x y z diameter density molecule`: LIGGGHTS's hybrid style reads
+    id type x y z, then each sub-style's own values (granular: diameter density; molecular:
+    molecule). LAMMPS's `atom_style hybrid sphere angle` reads the same columns, so the bench's
+    LAMMPS case reads this file too.
     """
     domain = chain_set.default_domain() if domain is None else np.asarray(domain, float)
     if domain.shape != (3, 2) or not (domain[:, 0] < domain[:, 1]).all():

@@ -22,16 +22,19 @@ import numpy as np
 
 from flexchain_tools import meshes
 from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
+from flexchain_tools.chain_builder import (BUILD_PACKING, Cylinder, bead_volume, build_chains,
+                                           write_data_file)
 from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops
+from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
+from flexchain_tools.model_settings import read_model_settings
 from flexchain_tools.repose_report import analyse_dump
+from flexchain_tools.run_log import failure, run_loops
 
 INPUTS = REPO_ROOT / "inputs"
 PROTOCOLS = ("lift", "pour")
-DIAMETER = 2e-3         # d0 (m)
-DENSITY = 7850.0        # steel (kg/m^3)
-BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it reaches ~0.12)
+_MODEL = read_model_settings()
+DIAMETER = _MODEL["d0"]          # (m), from inputs/model.settings
+DENSITY = _MODEL["density"]      # (kg/m^3)
 
 
 @dataclass(frozen=True)
@@ -63,7 +66,7 @@ def with_stiffness(preset: Preset, kn: float) -> Preset:
     the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead."""
     if not kn > 0:
         raise UserError(f"--kn must be positive (N/m), got {kn}")
-    mass = DENSITY * math.pi * DIAMETER**3 / 6
+    mass = DENSITY * bead_volume(DIAMETER)
     dt = float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
     return replace(preset, kn=kn, dt=dt)
 
@@ -99,7 +102,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     """Build the chains, write chains.data and the wall meshes; return the deck's variables."""
     p = case.preset
     radius = p.container_radius
-    volume = case.n_chains * case.chain_length * math.pi * DIAMETER**3 / 6
+    volume = case.n_chains * case.chain_length * bead_volume(DIAMETER)
     build_height = 1.5 * volume / (BUILD_PACKING * math.pi * radius**2) + 4 * DIAMETER
     chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
                           diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
@@ -240,8 +243,8 @@ def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_na
     text = "".join(output)
     if process.returncode == 0 and "flexchain: finished" in text:
         return True, text
-    error = re.search(r"^ERROR.*$", text, re.MULTILINE)
-    return False, error.group(0) if error else f"LIGGGHTS exited with code {process.returncode}"
+    return False, (failure(text, process.returncode, "LIGGGHTS")
+                   or "LIGGGHTS ended without printing 'flexchain: finished'")
 
 
 def liggghts_version(log_text: str) -> str:

@@ -7,26 +7,29 @@ The seed's model (inputs/model.settings, docs/styles.md) maps onto
   flex stop  angle_style table linear (a constant stiffness: the seed's split is r-dependent)
 docs/lammps-mapping.md gives every parameter's mapping and where it is not exact.
 
+The data file is chain_builder's: LAMMPS's `atom_style hybrid sphere angle` reads the Atoms
+columns `id type x y z` + sphere's `diameter density` + angle's `molecule`, the columns that
+LIGGGHTS reads for `hybrid granular molecular`, and the header keywords are common to both.
+
 Use in a benchmark:
-  write_lammps_data(chain_set, path)                 the beads, links and angles
-  bench_command(path, run_dir, nprocs, steps, warmup, half_width) -> command (list) that runs
-      inputs/bench/in.bench_lammps in run_dir (tables written there, environment included)
-  parse_lammps_timing(its screen output or run_dir/log.lammps)  the last run's loop time and
-      breakdown: the deck runs `run warmup`, then the measured `run steps`
+  bench_command(data file, run_dir, nprocs, steps, warmup, half_width) -> command (list) that
+      runs inputs/bench/in.bench_lammps in run_dir (tables written there, environment included);
+      run_log.last_run_timing reads its output: the deck runs `run warmup`, then the measured
+      `run steps`
 or run_lammps_case(chain_set, out_dir, nprocs, steps, warmup) for all of it in one call.
 """
 import math
-import re
 from pathlib import Path
 
 import numpy as np
 
 from flexchain_tools.atomic import atomic_path
-from flexchain_tools.chain_builder import Box, ChainSet, write_data_file
+from flexchain_tools.chain_builder import Box, ChainSet, bead_volume, write_data_file
 from flexchain_tools.errors import UserError
 from flexchain_tools.lammps_env import lammps_command, lammps_version, run_lammps
 from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.model_settings import read_model_settings
+from flexchain_tools.run_log import last_run_timing
 
 DECK = REPO_ROOT / "inputs" / "bench" / "in.bench_lammps"
 MODEL_DECK = REPO_ROOT / "inputs" / "bench" / "lammps_model.in"   # the styles, included by DECK
@@ -38,25 +41,10 @@ LINK_CELLS_PER_L0 = 20   # bond table spacing l0/20: the force is exact on any g
 STRETCH_MARGIN = 0.25    # the table spans r = d0 -/+ 0.25 d0 .. d0 + l0 + 0.25 d0: chain/link's
                          # stretch-warning threshold; a link outside stops LAMMPS with an error
 ANGLE_STEPS_PER_DEGREE = range(10, 1001)   # the first that puts theta0 on a node is used
-# LAMMPS's timing sections, under the names the bench driver uses for LIGGGHTS's too
-TIMING_SECTIONS = {"Pair": "pair", "Bond": "bond", "Neigh": "neigh", "Comm": "comm",
-                   "Output": "output", "Modify": "modify", "Other": "other"}
 
 
 def bead_mass(model: dict) -> float:
-    return model["density"] * math.pi * model["d0"]**3 / 6
-
-
-def write_lammps_data(chain_set: ChainSet, path, domain=None):
-    """`chain_set` as a LAMMPS data file for `atom_style hybrid sphere angle`, atomically.
-
-    LAMMPS's hybrid Atoms line is `id type x y z` + sphere's `diameter density` + angle's
-    `molecule`, the columns that LIGGGHTS reads for `hybrid granular molecular`, and the header
-    keywords are common to both, so the builder's file serves both codes. Bond and angle types are
-    declared even for M = 1, so that the deck's bond_coeff/angle_coeff always apply. `domain` as
-    in chain_builder.write_data_file (default: the container widened by one diameter).
-    """
-    write_data_file(chain_set, path, domain)
+    return model["density"] * bead_volume(model["d0"])
 
 
 def link_force(gap, model):
@@ -193,7 +181,7 @@ def model_variables(model: dict, directory) -> dict:
 
 def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1, 1)) -> dict:
     """Write the tables into `run_dir` and return every deck variable of a run on the beads of
-    the data file `data` (from write_lammps_data) between the walls x, y = +-half_width
+    the data file `data` (from chain_builder.write_data_file) between the walls x, y = +-half_width
     (a number, or (half_x, half_y)). grid: (px, py) of `processors px py 1`."""
     model = read_model_settings() if model is None else model
     data = Path(data)
@@ -209,7 +197,7 @@ def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1
 def bench_command(data, run_dir, nprocs, steps, warmup, half_width, model=None, grid=None):
     """The command (a list, environment included) that runs the case in `run_dir`; the tables
     are written there first. Its output (screen or run_dir/log.lammps) is for
-    parse_lammps_timing. grid defaults to (nprocs, 1): `processors nprocs 1 1`, as ours."""
+    run_log.last_run_timing. grid defaults to (nprocs, 1): `processors nprocs 1 1`, as ours."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     variables = case_variables(data, run_dir, steps, warmup, half_width, model,
@@ -221,7 +209,7 @@ def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=N
                     timeout=None) -> dict:
     """Write `chain_set` (built in a Box, whose side walls are used) into `out_dir` and run the
     case there on `nprocs` ranks: `run warmup`, then the measured `run steps`.
-    Returns {log, timing (parse_lammps_timing), lammps_version, variables}."""
+    Returns {log, timing (run_log.last_run_timing), lammps_version, variables}."""
     model = read_model_settings() if model is None else model
     if not isinstance(chain_set.container, Box):
         raise UserError(f"the LAMMPS case has planar walls; the chains were built in a "
@@ -234,40 +222,12 @@ def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=N
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     data = out_dir / "chains.data"
-    write_lammps_data(chain_set, data)
+    write_data_file(chain_set, data)
     half_width = (chain_set.container.lx / 2, chain_set.container.ly / 2)
     variables = case_variables(data, out_dir, steps, warmup, half_width, model,
                                grid or (nprocs, 1))
     log = out_dir / "log.lammps"
     run_lammps(DECK, out_dir, nprocs=nprocs, variables=variables, log_file=log.name,
                timeout=timeout)
-    return {"log": str(log), "timing": parse_lammps_timing(log.read_text(errors="replace")),
+    return {"log": str(log), "timing": last_run_timing(log.read_text(errors="replace"), "LAMMPS"),
             "lammps_version": lammps_version(), "variables": variables}
-
-
-_LOOP = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms",
-                   re.MULTILINE)
-_SECTION = re.compile(r"^(\w+)\s*\|\s*(\S*)\s*\|\s*(\S+)\s*\|")
-
-
-def parse_lammps_timing(log_text: str) -> dict:
-    """The last run of a LAMMPS log (or screen output): {loop_time (s), nprocs, steps, atoms,
-    breakdown: {pair, bond, neigh, comm, output, modify, other: seconds}}, the breakdown being
-    the "avg time" column of LAMMPS's "MPI task timing breakdown"."""
-    loops = list(_LOOP.finditer(log_text))
-    if not loops:
-        raise UserError("no 'Loop time of ...' line in the LAMMPS output: the run did not finish")
-    last = loops[-1]
-    breakdown = {}
-    for line in log_text[last.end():].splitlines():
-        match = _SECTION.match(line)
-        if match and match.group(1) in TIMING_SECTIONS:
-            breakdown[TIMING_SECTIONS[match.group(1)]] = float(match.group(3))
-        elif breakdown and not line.strip():
-            break   # the blank line after the table
-    missing = set(TIMING_SECTIONS.values()) - set(breakdown)
-    if missing:
-        raise UserError(f"the last run of the LAMMPS output lacks the timing of "
-                        f"{', '.join(sorted(missing))}")
-    return {"loop_time": float(last.group(1)), "nprocs": int(last.group(2)),
-            "steps": int(last.group(3)), "atoms": int(last.group(4)), "breakdown": breakdown}

@@ -13,7 +13,8 @@ import subprocess
 import sys
 
 from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT, run_failure
+from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.run_log import OUTPUT_TAIL_LINES, LammpsError, run_checked
 
 VENV = REPO_ROOT / ".venv-lammps"
 REQUIREMENTS = REPO_ROOT / "requirements-lammps.txt"
@@ -24,17 +25,6 @@ PYTHON = "/usr/bin/python3"
 # test run under Open MPI's mpirun), sees PMIX_* and tries to join that job: MPI_Init aborts
 # with "Fatal error in internal_Init". They are removed from the environment of LAMMPS runs.
 OPEN_MPI_PREFIXES = ("OMPI_", "PMIX_", "OPAL_", "PRTE_")
-OUTPUT_TAIL_LINES = 25
-
-
-class LammpsError(RuntimeError):
-    """LAMMPS stopped with an error. `message` is its ERROR line, `output` all it printed."""
-
-    def __init__(self, message, output):
-        tail = "\n".join(output.splitlines()[-OUTPUT_TAIL_LINES:])
-        super().__init__(f"{message}\n--- last lines of the LAMMPS output ---\n{tail}")
-        self.message = message
-        self.output = output
 
 
 def _wanted_stamp() -> str:
@@ -45,7 +35,8 @@ def _wanted_stamp() -> str:
 
 
 def ensure_lammps_env():
-    """Make sure `.venv-lammps` holds requirements-lammps.txt; return the venv folder."""
+    """Make sure `.venv-lammps` holds requirements-lammps.txt (installing it if not); return the
+    venv folder. Called before LAMMPS runs, never by the functions that only build commands."""
     if not REQUIREMENTS.is_file():
         raise UserError(f"{REQUIREMENTS} is missing: it pins the LAMMPS and MPICH packages")
     want = _wanted_stamp()
@@ -70,10 +61,10 @@ def ensure_lammps_env():
 
 
 def _tool(name):
-    path = ensure_lammps_env() / "bin" / name
+    path = VENV / "bin" / name
     if not path.is_file():
-        raise UserError(f"{path} is missing although .venv-lammps is set up: delete .venv-lammps "
-                        "and try again")
+        raise UserError(f"{path} is missing: .venv-lammps is not set up (`scripts/flexchain bench` "
+                        "sets it up; or delete .venv-lammps and try again)")
     return path
 
 
@@ -97,6 +88,7 @@ def environment_prefix() -> list:
 
 def lammps_version() -> str:
     """E.g. '22 Jul 2025 - Update 4 (stable_22Jul2025_update4)', from the head of `lmp -h`."""
+    ensure_lammps_env()
     result = subprocess.run(environment_prefix() + [str(lmp_path()), "-h"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
@@ -127,19 +119,6 @@ def lammps_command(input_file, nprocs=1, variables=None, log_file="log.lammps") 
 def run_lammps(input_file, workdir, nprocs=1, variables=None, log_file="log.lammps",
                timeout=None) -> str:
     """Run a deck in `workdir` and return everything it printed; raise LammpsError on failure."""
+    ensure_lammps_env()
     command = lammps_command(input_file, nprocs, variables, log_file)
-    try:
-        # Decoded leniently: an MPI abort on several ranks can add bytes that are not UTF-8.
-        result = subprocess.run(command, cwd=workdir, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                encoding="utf-8", errors="replace", timeout=timeout)
-    except subprocess.TimeoutExpired as expired:
-        output = expired.output or ""
-        if isinstance(output, bytes):
-            output = output.decode(errors="replace")
-        raise LammpsError(f"LAMMPS did not finish within {timeout} s ({input_file} on {nprocs} "
-                          "rank(s))", output) from None
-    message = run_failure(result.stdout, result.returncode, "LAMMPS")
-    if message:
-        raise LammpsError(message, result.stdout)
-    return result.stdout
+    return run_checked(command, workdir, LammpsError, timeout)
