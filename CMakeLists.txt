@@ -9,11 +9,15 @@ project(flexchain LANGUAGES C CXX)
 set(LIGGGHTS_SOURCE_DIR "" CACHE PATH
     "A LIGGGHTS-PUBLIC 3.8.x src/ tree to build instead of Debian's source package")
 set(FLEXCHAIN_CACHE_DIR "" CACHE PATH
-    "Where the verified LIGGGHTS tarball is kept (default: ~/.cache/flexchain)")
+    "Where the verified LIGGGHTS tarball is kept (default: the project's cache folder)")
 option(FLEXCHAIN_NATIVE "Compile with -march=native (the binary may not run on other CPUs)" OFF)
 
+# The project's cache folder, the same rule as bench_packing.cache_root() (README, "Caches"):
+# $FLEXCHAIN_CACHE_DIR, else $XDG_CACHE_HOME/flexchain, else ~/.cache/flexchain.
 if(NOT FLEXCHAIN_CACHE_DIR)
-  if(DEFINED ENV{XDG_CACHE_HOME} AND NOT "$ENV{XDG_CACHE_HOME}" STREQUAL "")
+  if(NOT "$ENV{FLEXCHAIN_CACHE_DIR}" STREQUAL "")
+    set(FLEXCHAIN_CACHE_DIR "$ENV{FLEXCHAIN_CACHE_DIR}")
+  elseif(NOT "$ENV{XDG_CACHE_HOME}" STREQUAL "")
     set(FLEXCHAIN_CACHE_DIR "$ENV{XDG_CACHE_HOME}/flexchain")
   else()
     set(FLEXCHAIN_CACHE_DIR "$ENV{HOME}/.cache/flexchain")

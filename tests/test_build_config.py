@@ -6,15 +6,16 @@ from pathlib import Path
 
 import pytest
 
+from flexchain_tools import bench_packing
 from flexchain_tools.liggghts import REPO_ROOT
 
 PRISTINE_SRC = REPO_ROOT / "build" / "_deps" / "liggghts-pristine" / "LIGGGHTS-PUBLIC-3.8.0" / "src"
 
 
-def configure(build_dir, *options):
+def configure(build_dir, *options, env=None):
     """Run the configure step; CMake wraps long messages, so stderr comes back on one line."""
     result = subprocess.run(["cmake", "-S", str(REPO_ROOT), "-B", str(build_dir), *options],
-                            capture_output=True, text=True, timeout=300)
+                            capture_output=True, text=True, timeout=300, env=env)
     result.stderr = " ".join(result.stderr.split())
     return result
 
@@ -50,6 +51,27 @@ def test_checksum_mismatch_stops_and_removes_the_file(tmp_path):
     assert result.returncode != 0
     assert "Checksum mismatch" in result.stderr
     assert "c18721d9a870c5170f03b91e4f1ffe13335c66ed1f0ff2c64ebd3be91c37867a" in result.stderr
+    assert not tarball.exists()
+
+
+@pytest.mark.parametrize("variables, folder", [
+    ({"FLEXCHAIN_CACHE_DIR": "{tmp}/mine", "XDG_CACHE_HOME": "{tmp}/xdg"}, "mine"),
+    ({"FLEXCHAIN_CACHE_DIR": "", "XDG_CACHE_HOME": "{tmp}/xdg"}, "xdg/flexchain"),
+    ({"FLEXCHAIN_CACHE_DIR": "", "XDG_CACHE_HOME": "", "HOME": "{tmp}/home"},
+     "home/.cache/flexchain"),
+])
+def test_the_build_and_the_bench_share_one_cache_rule(tmp_path, monkeypatch, variables, folder):
+    """The tarball cache (CMake) and the bench packings (bench_packing) use the same folder: a
+    bad tarball placed there is found and refused by the configure step."""
+    for name, value in variables.items():
+        monkeypatch.setenv(name, value.format(tmp=tmp_path))
+    cache = tmp_path / folder
+    assert bench_packing.cache_root() == cache
+    cache.mkdir(parents=True)
+    tarball = cache / "liggghts_3.8.0+repack1.orig.tar.xz"
+    tarball.write_bytes(b"not the LIGGGHTS tarball")
+    result = configure(tmp_path / "build", env=dict(os.environ))
+    assert result.returncode != 0 and "Checksum mismatch" in result.stderr, result.stderr
     assert not tarball.exists()
 
 
