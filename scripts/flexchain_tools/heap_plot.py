@@ -1,15 +1,17 @@
-"""The picture of a measured heap: a side view coloured by chain and the fitted surface profile."""
+"""The picture of a measured heap: a side view coloured by chain and the fitted surface profile.
+
+The figure is a matplotlib Figure of its own, not one of pyplot's: writing it needs no GUI and
+chooses no backend, so importing this module leaves a notebook's or a script's backend alone.
+"""
 import math
 
 import matplotlib
+import numpy as np
+from matplotlib.collections import EllipseCollection
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.collections import EllipseCollection  # noqa: E402
-import numpy as np  # noqa: E402
-
-from flexchain_tools.atomic import atomic_path  # noqa: E402
-from flexchain_tools.repose import HEAP  # noqa: E402
+from flexchain_tools.atomic import atomic_path
+from flexchain_tools.repose import HEAP
 
 
 def plot_heap(frame, measurement, path, title=None):
@@ -17,7 +19,8 @@ def plot_heap(frame, measurement, path, title=None):
     coloured by molecule, i.e. by chain) with the mean fitted flanks; right, the surface profile
     of every sector with its fitted line (grey points lie outside the fitted flank)."""
     m = measurement
-    fig, (side, prof) = plt.subplots(1, 2, figsize=(12, 4.8), width_ratios=[1.6, 1])
+    fig = Figure(figsize=(12, 4.8))
+    side, prof = fig.subplots(1, 2, width_ratios=[1.6, 1])
     x = (frame["x"].to_numpy(float) - m.centre[0]) * 1e3
     z = (frame["z"].to_numpy(float) - m.base_z) * 1e3
     colour_by = "mol" if "mol" in frame.columns else ("type" if "type" in frame.columns else None)
@@ -47,7 +50,7 @@ def plot_heap(frame, measurement, path, title=None):
 
     fitted = m.sectors.dropna(subset=["angle_deg"])
     prof.scatter(m.profile["r_m"] * 1e3, m.profile["z_m"] * 1e3, s=8, c="0.75", label="surface")
-    cmap = plt.get_cmap("hsv")
+    cmap = matplotlib.colormaps["hsv"]
     for _, row in m.sectors.iterrows():
         rows = m.profile[(m.profile["sector"] == row["sector"]) & m.profile["flank"]]
         colour = cmap(row["sector"] / max(len(m.sectors), 1))
@@ -76,4 +79,3 @@ def plot_heap(frame, measurement, path, title=None):
     fig.tight_layout()
     with atomic_path(path) as temporary:
         fig.savefig(temporary, format="png", dpi=90)
-    plt.close(fig)

@@ -1,0 +1,31 @@
+"""heap_plot writes the heap picture without choosing a matplotlib backend for its caller."""
+import subprocess
+import sys
+import textwrap
+
+from flexchain_tools.liggghts import REPO_ROOT
+
+PROGRAM = textwrap.dedent("""
+    import sys
+    import matplotlib
+    matplotlib.use("svg")            # the caller's choice, e.g. a notebook's inline backend
+    sys.path[:0] = [{scripts!r}, {tests!r}]
+    from flexchain_tools.heap_plot import plot_heap
+    from flexchain_tools.repose import measure_heap
+    from repose_reference import cone
+    frame = cone(30, 0.03, seed=1)
+    plot_heap(frame, measure_heap(frame), {png!r}, title="a cone of 30 deg")
+    print(matplotlib.get_backend())
+""")
+
+
+def test_the_picture_is_written_and_the_callers_backend_kept(tmp_path):
+    png = tmp_path / "heap.png"
+    program = PROGRAM.format(scripts=str(REPO_ROOT / "scripts"), tests=str(REPO_ROOT / "tests"),
+                             png=str(png))
+    result = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "svg"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".heap.png.*"))      # no temporary left behind
