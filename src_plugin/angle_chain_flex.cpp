@@ -33,19 +33,17 @@
 #include "math_const.h"
 #include "memory.h"
 #include "error.h"
+#include "chain_timestep.h"
 
 using namespace LAMMPS_NS;
 using namespace MathConst;
+using ChainTimestep::DT_FRACTION;   // of sqrt(m_min/k_eff), see check_timestep()
 
 // A triplet with theta below this sine on the folded side (outer beads on top of
 // each other) has no bending plane: the direction of u1, u2 would be rounding noise.
 static const double SIN_FOLDED = 1.0e-6;
 // The cheap free-bending test in compute() decides only this far from cos(theta0).
 static const double COS_MARGIN = 1.0e-10;
-// Warn when dt exceeds this fraction of sqrt(m_min/k_eff), the rule of thumb for
-// linear springs (model-notes.md: dt <= 0.2*sqrt(m/k)).
-static const double DT_FRACTION = 0.2;
-
 static const char *SYNTAX = "angle_coeff N k_theta theta0 [damping beta]";
 
 // Below this tan(theta0 - theta) compute() sums atan's series (to t^7: the rest is < 2e-17
@@ -138,31 +136,40 @@ inline bool AngleChainFlex::closing(int type, double dot, double cross, double r
   return true;
 }
 
-/* ---------------------------------------------------------------------- */
+/* ----------------------------------------------------------------------
+   compute(): find the angles that may be closing (a first pass without a
+   branch), then give each that is below theta0 its forces (eqs. 21-25)
+------------------------------------------------------------------------- */
 
 void AngleChainFlex::compute(int eflag, int vflag)
 {
-  double del1[3],del2[3],g1[3],g2[3],f1[3],f3[3];
-  double eangle = 0.0;
-
   if (eflag || vflag) ev_setup(eflag,vflag);
   else evflag = 0;
 
   if (check_pending) check_timestep();
 
-  double **x = atom->x;
-  double **v = atom->v;
-  double **f = atom->f;
-  int **anglelist = neighbor->anglelist;
-  int nanglelist = neighbor->nanglelist;
-  int nlocal = atom->nlocal;
-  int newton_bond = force->newton_bond;
+  const int nbent = find_bent();
+  for (int m = 0; m < nbent; m++) stop(bent[m],eflag);
 
-  // Free bending (theta >= theta0, i.e. cos(theta) <= cos(theta0)), the common case in a
-  // heap, decided with one sqrt, in a first pass without a branch: whether an angle is free
-  // is random along the list, and a branch on it was mispredicted for 45% of the angles.
-  // The margin leaves the triplets within ~1e-10 of the switch (and nearly straight ones,
-  // where cos is flat) to the exact test in closing().
+  report_folded();
+}
+
+/* ----------------------------------------------------------------------
+   Free bending (theta >= theta0, i.e. cos(theta) <= cos(theta0)), the common
+   case in a heap, decided with one sqrt, in a pass without a branch: whether
+   an angle is free is random along the list, and a branch on it was
+   mispredicted for 45% of the angles. The margin leaves the triplets within
+   ~1e-10 of the switch (and nearly straight ones, where cos is flat) to the
+   exact test in closing(). Fills bent[] with the other angles' indices in
+   anglelist; returns their number.
+------------------------------------------------------------------------- */
+
+int AngleChainFlex::find_bent()
+{
+  double **x = atom->x;
+  int **anglelist = neighbor->anglelist;
+  const int nanglelist = neighbor->nanglelist;
+
   if (nanglelist > maxbent) {
     maxbent = nanglelist;
     memory->destroy(bent);
@@ -170,92 +177,134 @@ void AngleChainFlex::compute(int eflag, int vflag)
   }
   int nbent = 0;
   for (int n = 0; n < nanglelist; n++) {
-    double rsq1,rsq2,rr;
+    double del1[3],del2[3],rsq1,rsq2,rr;
     const double dot = branches(x,anglelist[n],del1,del2,rsq1,rsq2,rr);
     bent[nbent] = n;
-    // (>=, so that a zero-length branch reaches the folded count below)
+    // (>=, so that a zero-length branch reaches the folded count in stop())
     nbent += (dot >= (cos_theta0[anglelist[n][3]] - COS_MARGIN)*rr);
   }
+  return nbent;
+}
 
-  for (int m = 0; m < nbent; m++) {
-    const int n = bent[m];
-    const int i1 = anglelist[n][0];
-    const int i2 = anglelist[n][1];
-    const int i3 = anglelist[n][2];
-    const int type = anglelist[n][3];
-    double rsq1,rsq2,rr;
-    const double dot = branches(x,anglelist[n],del1,del2,rsq1,rsq2,rr);
+/* ----------------------------------------------------------------------
+   the stop's forces on angle n of anglelist, if it is closing (eqs. 21-25)
+------------------------------------------------------------------------- */
 
-    const double cross = cross_length(del1,del2);
-    double dtheta;                                                // eq. 21
-    if (!closing(type,dot,cross,rr,dtheta)) continue;
-    if (folded(rr,dot,cross)) {
-      nfolded++;
-      continue;
-    }
-    double df = k_theta[type]*dtheta;                             // eq. 22
+void AngleChainFlex::stop(int n, int eflag)
+{
+  double **x = atom->x;
+  const int *a = neighbor->anglelist[n];
+  const int type = a[3];
+  double del1[3],del2[3],rsq1,rsq2,rr;
+  const double dot = branches(x,a,del1,del2,rsq1,rsq2,rr);
 
-    // g = sin(theta)*u: the opening directions, still scaled by sin(theta), as
-    // g1 = cos(theta) e1 - e2 = w e1 - (e1 + e2) with w = 1 + cos(theta) = |e1 + e2|^2/2:
-    // near 180 deg g1 - g2 = w (e1 - e2) then carries no rounding of cos(theta) ~ -1, and
-    // the two moments cancel to round-off
-    const double r1 = sqrt(rsq1), r2 = sqrt(rsq2);
-    const double ir1 = 1.0/r1, ir2 = 1.0/r2;
-    double e1[3],e2[3],es[3];
-    for (int k = 0; k < 3; k++) {
-      e1[k] = del1[k]*ir1;
-      e2[k] = del2[k]*ir2;
-      es[k] = e1[k] + e2[k];
-    }
-    const double w = 0.5*(es[0]*es[0] + es[1]*es[1] + es[2]*es[2]);
-    for (int k = 0; k < 3; k++) {
-      g1[k] = w*e1[k] - es[k];
-      g2[k] = w*e2[k] - es[k];
-    }
-    const double lever = rr/(r1+r2);
+  const double cross = cross_length(del1,del2);
+  double dtheta;                                                // eq. 21
+  if (!closing(type,dot,cross,rr,dtheta)) return;
+  if (folded(rr,dot,cross)) {
+    nfolded++;
+    return;
+  }
+  double df = k_theta[type]*dtheta;                             // eq. 22
 
-    if (damping[type] > 0.0) {
-      // dtheta/dt = u1.(v1 - v0)/|r1| + u2.(v2 - v0)/|r2|; dashpot on the
-      // generalised coordinate lever*theta with the triplet's mean mass
-      double rate = 0.0;
-      for (int k = 0; k < 3; k++)
-        rate += g1[k]*(v[i1][k] - v[i2][k])*ir1 + g2[k]*(v[i3][k] - v[i2][k])*ir2;
-      rate *= rr/cross;
-      const double mass = (bead_mass(i1) + bead_mass(i2) + bead_mass(i3))/3.0;
-      df -= 2.0*damping[type]*sqrt(mass*k_theta[type]*lever)*rate;
-      if (df < 0.0) df = 0.0;   // a stop only pushes the angle open
-    }
+  const double r1 = sqrt(rsq1), r2 = sqrt(rsq2);
+  const double ir1 = 1.0/r1, ir2 = 1.0/r2;
+  double g1[3],g2[3];
+  opening_directions(del1,del2,ir1,ir2,g1,g2);
+  const double lever = rr/(r1+r2);
 
-    // eqs. 23-24, with df/sin(theta) = df*rr/cross
-    const double a = df*lever/cross;
-    for (int k = 0; k < 3; k++) {
-      f1[k] = a*r2*g1[k];
-      f3[k] = a*r1*g2[k];
-    }
-
-    if (eflag) eangle = 0.5*k_theta[type]*dtheta*dtheta*lever;
-
-    if (newton_bond || i1 < nlocal) {
-      f[i1][0] += f1[0];
-      f[i1][1] += f1[1];
-      f[i1][2] += f1[2];
-    }
-    if (newton_bond || i2 < nlocal) {                             // eq. 25
-      f[i2][0] -= f1[0] + f3[0];
-      f[i2][1] -= f1[1] + f3[1];
-      f[i2][2] -= f1[2] + f3[2];
-    }
-    if (newton_bond || i3 < nlocal) {
-      f[i3][0] += f3[0];
-      f[i3][1] += f3[1];
-      f[i3][2] += f3[2];
-    }
-
-    if (evflag) ev_tally(i1,i2,i3,nlocal,newton_bond,eangle,f1,f3,
-                         del1[0],del1[1],del1[2],del2[0],del2[1],del2[2]);
+  if (damping[type] > 0.0) {
+    df -= dashpot(a,type,g1,g2,ir1,ir2,rr/cross,lever);
+    if (df < 0.0) df = 0.0;   // a stop only pushes the angle open
   }
 
-  report_folded();
+  // eqs. 23-24, with df/sin(theta) = df*rr/cross
+  const double scale = df*lever/cross;
+  double f1[3],f3[3];
+  for (int k = 0; k < 3; k++) {
+    f1[k] = scale*r2*g1[k];
+    f3[k] = scale*r1*g2[k];
+  }
+  apply(a,f1,f3);
+
+  if (evflag) {
+    const double eangle = eflag ? 0.5*k_theta[type]*dtheta*dtheta*lever : 0.0;
+    ev_tally(a[0],a[1],a[2],atom->nlocal,force->newton_bond,eangle,f1,f3,
+             del1[0],del1[1],del1[2],del2[0],del2[1],del2[2]);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   g = sin(theta)*u: the opening directions of eqs. 19-20 (sign corrected),
+   still scaled by sin(theta), as g1 = cos(theta) e1 - e2 = w e1 - (e1 + e2)
+   with w = 1 + cos(theta) = |e1 + e2|^2/2: near 180 deg g1 - g2 = w (e1 - e2)
+   then carries no rounding of cos(theta) ~ -1, and the two moments cancel to
+   round-off
+------------------------------------------------------------------------- */
+
+inline void AngleChainFlex::opening_directions(const double *del1, const double *del2,
+                                               double ir1, double ir2,
+                                               double *g1, double *g2) const
+{
+  double e1[3],e2[3],es[3];
+  for (int k = 0; k < 3; k++) {
+    e1[k] = del1[k]*ir1;
+    e2[k] = del2[k]*ir2;
+    es[k] = e1[k] + e2[k];
+  }
+  const double w = 0.5*(es[0]*es[0] + es[1]*es[1] + es[2]*es[2]);
+  for (int k = 0; k < 3; k++) {
+    g1[k] = w*e1[k] - es[k];
+    g2[k] = w*e2[k] - es[k];
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the optional dashpot (not in the model of docs/model.md): with
+   dtheta/dt = u1.(v1 - v0)/|r1| + u2.(v2 - v0)/|r2|, a dashpot on the
+   generalised coordinate lever*theta with the triplet's mean mass; returns
+   the force it takes off df. rr_cross = |r1||r2|/|r1 x r2| = 1/sin(theta).
+------------------------------------------------------------------------- */
+
+inline double AngleChainFlex::dashpot(const int *a, int type, const double *g1,
+                                      const double *g2, double ir1, double ir2,
+                                      double rr_cross, double lever) const
+{
+  double **v = atom->v;
+  const int i1 = a[0], i2 = a[1], i3 = a[2];
+  double rate = 0.0;
+  for (int k = 0; k < 3; k++)
+    rate += g1[k]*(v[i1][k] - v[i2][k])*ir1 + g2[k]*(v[i3][k] - v[i2][k])*ir2;
+  rate *= rr_cross;
+  const double mass = (bead_mass(i1) + bead_mass(i2) + bead_mass(i3))/3.0;
+  return 2.0*damping[type]*sqrt(mass*k_theta[type]*lever)*rate;
+}
+
+/* ----------------------------------------------------------------------
+   f1 on the outer bead a[0], f3 on a[2], -(f1 + f3) on the centre (eq. 25);
+   with newton_bond off only to owned atoms
+------------------------------------------------------------------------- */
+
+inline void AngleChainFlex::apply(const int *a, const double *f1, const double *f3)
+{
+  double **f = atom->f;
+  const int nlocal = atom->nlocal;
+  const int newton_bond = force->newton_bond;
+  if (newton_bond || a[0] < nlocal) {
+    f[a[0]][0] += f1[0];
+    f[a[0]][1] += f1[1];
+    f[a[0]][2] += f1[2];
+  }
+  if (newton_bond || a[1] < nlocal) {
+    f[a[1]][0] -= f1[0] + f3[0];
+    f[a[1]][1] -= f1[1] + f3[1];
+    f[a[1]][2] -= f1[2] + f3[2];
+  }
+  if (newton_bond || a[2] < nlocal) {
+    f[a[2]][0] += f3[0];
+    f[a[2]][1] += f3[1];
+    f[a[2]][2] += f3[2];
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -306,13 +355,10 @@ void AngleChainFlex::check_timestep()
     const int i1 = anglelist[n][0];
     const int i2 = anglelist[n][1];
     const int i3 = anglelist[n][2];
-    double del1[3],del2[3];
-    for (int k = 0; k < 3; k++) {
-      del1[k] = x[i1][k] - x[i2][k];
-      del2[k] = x[i3][k] - x[i2][k];
-    }
-    double r1 = sqrt(del1[0]*del1[0] + del1[1]*del1[1] + del1[2]*del1[2]);
-    double r2 = sqrt(del2[0]*del2[0] + del2[1]*del2[1] + del2[2]*del2[2]);
+    double del1[3],del2[3],rsq1,rsq2,rr;
+    branches(x,anglelist[n],del1,del2,rsq1,rsq2,rr);
+    double r1 = sqrt(rsq1);
+    double r2 = sqrt(rsq2);
     if (radius) {
       r1 = MIN(r1,radius[i1] + radius[i2]);
       r2 = MIN(r2,radius[i3] + radius[i2]);

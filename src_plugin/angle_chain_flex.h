@@ -51,7 +51,14 @@ class AngleChainFlex : public Angle {
 
   void report_folded();
 
+  int find_bent();
+  void stop(int n, int eflag);
   inline bool closing(int type, double dot, double cross, double rr, double &dtheta) const;
+  inline void opening_directions(const double *del1, const double *del2, double ir1,
+                                 double ir2, double *g1, double *g2) const;
+  inline double dashpot(const int *a, int type, const double *g1, const double *g2,
+                        double ir1, double ir2, double rr_cross, double lever) const;
+  inline void apply(const int *a, const double *f1, const double *f3);
   void allocate();
   void check_timestep();
   double bead_mass(int) const;

@@ -18,11 +18,10 @@
 #include "fix_property_global.h"
 #include "memory.h"
 #include "error.h"
+#include "chain_timestep.h"
 
 using namespace LAMMPS_NS;
-
-// warn when dt exceeds this fraction of sqrt(m_eff/k), m_eff = m_min/2 (two equal lightest beads)
-static const double DT_FRACTION = 0.2;
+using ChainTimestep::DT_FRACTION;   // of sqrt(m_eff/k), m_eff = m_min/2 (two lightest beads)
 // a link stretched beyond l0 + STRETCH_WARN*d (d = R_i + R_j) means dt or k_nt2 is wrong
 static const double STRETCH_WARN = 0.25;
 

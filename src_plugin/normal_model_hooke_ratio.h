@@ -6,7 +6,8 @@
 
    m is the average mass (m_i+m_j)/2 by default ("average mass of the
    particles at the contact"), m_i*m_j/(m_i+m_j) with "effectiveMass on"
-   (PFC3D), and m_i for a wall or a frozen partner. The total normal force is
+   (PFC3D), and for a wall or a frozen partner (fix freeze) the mass of the
+   free particle. The total normal force is
    clamped at 0 (never attractive) unless "limitForce off".
 
    The model hands the tangential model k_t and the absolute tangential
@@ -26,30 +27,35 @@ NORMAL_MODEL(HOOKE_RATIO,hooke/ratio,21)
 #include "contact_models.h"
 #include "normal_model_base.h"
 #include "contact_property_checks.h"
+#include "atom.h"
+#include "fix.h"
 #include "force.h"
+#include "modify.h"
 #include <cmath>
 
 namespace MODEL_PARAMS
 {
-  inline MatrixProperty* createHookeRatioKn(PropertyRegistry & registry, const char * caller, bool)
+  // A stiffness per type pair in [lo, DBL_MAX], with the unit handling of hooke/stiffness
+  // (nktv2p is 1 in units si).
+  inline MatrixProperty* createHookeRatioStiffness(PropertyRegistry & registry, const char * name,
+      const char * caller, double lo, const char * range)
   {
-    // Same unit handling as hooke/stiffness (nktv2p is 1 in units si).
-    MatrixProperty * kn = createCheckedPerTypePairProperty(registry, "kn", caller, DBL_MIN, DBL_MAX, "kn > 0 (N/m)");
+    MatrixProperty * k = createCheckedPerTypePairProperty(registry, name, caller, lo, DBL_MAX, range);
     const int max_type = registry.max_type();
     for (int i = 1; i <= max_type; i++)
       for (int j = 1; j <= max_type; j++)
-        kn->data[i][j] /= registry.getLAMMPS()->force->nktv2p;
-    return kn;
+        k->data[i][j] /= registry.getLAMMPS()->force->nktv2p;
+    return k;
+  }
+
+  inline MatrixProperty* createHookeRatioKn(PropertyRegistry & registry, const char * caller, bool)
+  {
+    return createHookeRatioStiffness(registry, "kn", caller, DBL_MIN, "kn > 0 (N/m)");
   }
 
   inline MatrixProperty* createHookeRatioKt(PropertyRegistry & registry, const char * caller, bool)
   {
-    MatrixProperty * kt = createCheckedPerTypePairProperty(registry, "kt", caller, 0.0, DBL_MAX, "kt >= 0 (N/m)");
-    const int max_type = registry.max_type();
-    for (int i = 1; i <= max_type; i++)
-      for (int j = 1; j <= max_type; j++)
-        kt->data[i][j] /= registry.getLAMMPS()->force->nktv2p;
-    return kt;
+    return createHookeRatioStiffness(registry, "kt", caller, 0.0, "kt >= 0 (N/m)");
   }
 
   // 2*beta*sqrt(k): the dashpot coefficient per sqrt(mass), so that a contact needs one sqrt(m).
@@ -91,6 +97,7 @@ namespace ContactModels
       dashpot_t(NULL),
       limitForce(true),
       effectiveMass(false),
+      freeze_group_bit(0),
       last_m(0.0),
       last_sqrt_m(0.0)
     {
@@ -117,6 +124,10 @@ namespace ContactModels
 
       if (force->cg_active())
         error->cg(FLERR, "model hooke/ratio");
+
+      // the beads of `fix freeze`, found as pair gran finds them (PairGran::init_style)
+      Fix * freeze = modify->find_fix_style_strict("freeze", 0);
+      freeze_group_bit = freeze ? freeze->groupbit : 0;
     }
 
     inline double stressStrainExponent()
@@ -131,13 +142,11 @@ namespace ContactModels
       const int itype = sidata.itype;
       const int jtype = sidata.jtype;
 
-      // sidata.meff is m_i for a wall, the other particle's mass if one partner is frozen
-      // (pair_gran_base.h), else m_i*m_j/(m_i+m_j), which never equals m_i or m_j for
-      // finite masses. The average mass applies only to two free particles.
-      const double meff = sidata.meff;
-      double m = meff;
-      if (!effectiveMass && !sidata.is_wall && meff != sidata.mi && meff != sidata.mj)
-        m = 0.5*(sidata.mi + sidata.mj);
+      // sidata.meff is m_i for a wall (fix_wall_gran_base.h), the other particle's mass if one
+      // partner is frozen, else m_i*m_j/(m_i+m_j) (pair_gran_base.h). The average mass applies
+      // only to two free particles.
+      const double m = (effectiveMass || sidata.is_wall || frozen(sidata)) ?
+        sidata.meff : 0.5*(sidata.mi + sidata.mj);
 
       const double kn = k_n[itype][jtype];
       const double kt = k_t[itype][jtype];
@@ -188,12 +197,19 @@ namespace ContactModels
     void endPass(SurfacesIntersectData&, ForceData&, ForceData&) {}
 
   protected:
+    // whether a partner of a particle pair belongs to the group of `fix freeze`
+    inline bool frozen(const SurfacesIntersectData & sidata) const
+    {
+      return freeze_group_bit && ((atom->mask[sidata.i] | atom->mask[sidata.j]) & freeze_group_bit);
+    }
+
     double ** k_n;
     double ** k_t;
     double ** dashpot_n;   // 2*dampingRatioNormal*sqrt(kn), per type pair
     double ** dashpot_t;   // 2*dampingRatioTangential*sqrt(kt)
     bool limitForce;
     bool effectiveMass;
+    int freeze_group_bit;  // 0 without fix freeze
     double last_m;
     double last_sqrt_m;
   };
