@@ -1,13 +1,17 @@
 """Triangle meshes (ASCII STL) of the heap geometries: an open tube, a funnel and a disk.
 
 All are surfaces of revolution about the z axis, built from `segments` facets around; the
-walls of the decks read them with `fix mesh/surface`.
+walls of the decks read them with `fix mesh/surface`, which takes ASCII STL.
 """
 import math
 
 import numpy as np
+from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+from vtkmodules.vtkCommonCore import vtkPoints
+from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+from vtkmodules.vtkIOGeometry import vtkSTLWriter
 
-from flexchain_tools.atomic import write_text_atomic
+from flexchain_tools.atomic import atomic_path
 
 
 def _ring(radius, z, segments):
@@ -49,16 +53,28 @@ def disk(radius, z, segments=72):
 
 
 def write_stl(path, triangles, name="flexchain"):
-    """Write triangles (n, 3, 3) as ASCII STL; the file appears complete or not at all."""
-    normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
-    normals /= np.linalg.norm(normals, axis=1)[:, None]
-    lines = [f"solid {name}"]
-    for normal, triangle in zip(normals, triangles):
-        lines.append("  facet normal {:.9e} {:.9e} {:.9e}".format(*normal))
-        lines.append("    outer loop")
-        lines.extend("      vertex {:.9e} {:.9e} {:.9e}".format(*vertex) for vertex in triangle)
-        lines.append("    endloop")
-        lines.append("  endfacet")
-    lines.append(f"endsolid {name}")
-    write_text_atomic(path, "\n".join(lines) + "\n")
+    """Write triangles (n, 3, 3) as an ASCII STL solid `name` with VTK's writer (vertices at
+    full double precision); the file appears complete or not at all."""
+    triangles = np.asarray(triangles, dtype=float)
+    if triangles.ndim != 3 or triangles.shape[1:] != (3, 3) or len(triangles) == 0:
+        raise ValueError(f"triangles must have the shape (n, 3, 3), n >= 1, got {triangles.shape}")
+    points = vtkPoints()
+    points.SetDataTypeToDouble()
+    points.SetData(numpy_to_vtk(triangles.reshape(-1, 3), deep=True))
+    corners = np.arange(3 * len(triangles), dtype=np.int64)
+    cells = vtkCellArray()
+    cells.SetData(numpy_to_vtkIdTypeArray(np.append(corners[::3], len(corners)), deep=True),
+                  numpy_to_vtkIdTypeArray(corners, deep=True))
+    surface = vtkPolyData()
+    surface.SetPoints(points)
+    surface.SetPolys(cells)
+    with atomic_path(path) as temporary:
+        writer = vtkSTLWriter()
+        writer.SetFileName(str(temporary))
+        writer.SetInputData(surface)
+        writer.SetFileTypeToASCII()
+        writer.SetHeader(name)
+        if writer.Write() != 1 or writer.GetErrorCode():
+            raise OSError(f"vtkSTLWriter could not write {path} (error code "
+                          f"{writer.GetErrorCode()})")
     return path
