@@ -4,10 +4,11 @@ import re
 
 import numpy as np
 import pytest
+from scipy import stats
 from scipy.spatial import cKDTree
 
-from flexchain_tools.chain_builder import (Box, Cylinder, build_chains, chains_for_fill_height,
-                                           write_data_file)
+from flexchain_tools.chain_builder import (Box, Cylinder, _cap_directions, build_chains,
+                                           chains_for_fill_height, write_data_file)
 from flexchain_tools.cli import main
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
@@ -131,14 +132,66 @@ def test_same_seed_same_file_other_seed_other_file(tmp_path):
     assert (tmp_path / "a.data").read_bytes() != (tmp_path / "c.data").read_bytes()
 
 
+# The sampler's turn angle t between consecutive links (chain_builder's docstring): cos(t)
+# uniform on [cos(t_max), 1], t_max = 180 deg - theta0, i.e. the density sin(t)/(1 - cos(t_max)).
+T_MAX = math.radians(180.0 - 140.0)
+MEAN_TURN = (math.sin(T_MAX) - T_MAX * math.cos(T_MAX)) / (1 - math.cos(T_MAX))   # 26.45 deg
+
+
+def turn_cdf(t):
+    return (1 - np.cos(np.clip(t, 0.0, T_MAX))) / (1 - math.cos(T_MAX))
+
+
+def turn_angles(positions):
+    """The turn between consecutive links of each chain (rad), all chains."""
+    bonds = np.diff(positions, axis=1)
+    cos = np.sum(bonds[:, 1:] * bonds[:, :-1], axis=2) / (
+        np.linalg.norm(bonds[:, 1:], axis=2) * np.linalg.norm(bonds[:, :-1], axis=2))
+    return np.arccos(np.clip(cos, -1, 1)).ravel()
+
+
+def assert_stated_density(turns):
+    """The mean within 4 standard errors of MEAN_TURN and a Kolmogorov-Smirnov test against the
+    stated density at the 1% level. The samples are seeded, so the outcome is fixed; a correct
+    sampler fails either with a chance below 1e-2."""
+    standard_error = turns.std() / math.sqrt(len(turns))
+    assert abs(turns.mean() - MEAN_TURN) < 4 * standard_error, \
+        (math.degrees(turns.mean()), math.degrees(MEAN_TURN))
+    assert stats.kstest(turns, turn_cdf).pvalue > 0.01
+
+
+def test_the_sampler_draws_turns_with_the_stated_density():
+    rng = np.random.default_rng(7)
+    axis = rng.normal(size=(4000, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    directions = _cap_directions(rng, axis, np.full(len(axis), math.cos(T_MAX)), 10)
+    assert np.allclose(np.linalg.norm(directions, axis=2), 1.0)
+    turns = np.arccos(np.clip(np.einsum("nkj,nj->nk", directions, axis), -1, 1)).ravel()
+    assert len(turns) == 40000 and turns.max() <= T_MAX
+    assert_stated_density(turns)
+    # the test can tell: turns uniform in angle (mean 20 deg) are rejected by both checks
+    uniform = rng.random(len(turns)) * T_MAX
+    assert stats.kstest(uniform, turn_cdf).pvalue < 1e-6
+    assert abs(uniform.mean() - MEAN_TURN) > 20 * uniform.std() / math.sqrt(len(uniform))
+
+
+def test_dilute_chains_follow_the_stated_density():
+    """100 chains of 12 at a packing of 0.01: almost no candidate is rejected, so the built
+    chains keep the sampler's density (1000 turns)."""
+    chain_set = build_chains(100, 12, Cylinder(0.05, 0.3), packing=0.01, seed=1)
+    turns = turn_angles(chain_set.positions)
+    assert turns.max() <= T_MAX + 1e-9
+    assert_stated_density(turns)
+
+
 def test_chains_are_random_walks_not_straight_rods():
     chain_set = build_chains(200, 12, Cylinder(0.03, 0.2), seed=1)
-    chains = chain_set.positions
-    bonds = np.diff(chains, axis=1)
-    turn = np.degrees(np.arccos(np.clip(np.sum(bonds[:, 1:] * bonds[:, :-1], axis=2)
-                                        / np.linalg.norm(bonds[:, 1:], axis=2)
-                                        / np.linalg.norm(bonds[:, :-1], axis=2), -1, 1)))
-    assert 10 < turn.mean() < 40 and turn.max() <= 40 + 1e-6
+    turns = np.degrees(turn_angles(chain_set.positions))
+    # at the default packing of 0.15 rejections shift the mean turn by about 2 deg (28.2 deg
+    # here, chain_builder's docstring), never beyond t_max
+    assert turns.max() <= 40 + 1e-6
+    assert abs(turns.mean() - math.degrees(MEAN_TURN)) < 3.0
+    bonds = np.diff(chain_set.positions, axis=1)
     directions = bonds[:, 0] / np.linalg.norm(bonds[:, 0], axis=1)[:, None]
     assert np.abs(directions.mean(axis=0)).max() < 0.15      # no preferred direction
 
