@@ -5,9 +5,11 @@ import os
 import numpy as np
 import pytest
 import vtk
+from scipy import stats
 from vtk.util.numpy_support import vtk_to_numpy
 
 from conftest import DECKS
+from flexchain_tools.dump import read_snapshot
 from flexchain_tools.liggghts import LIGGGHTS_BINARY
 
 SETTLE_DECK = DECKS / "in.stock_settle"
@@ -24,7 +26,8 @@ def test_build_produces_executable():
 
 @pytest.fixture(scope="module")
 def settled(liggghts_binary, tmp_path_factory):
-    """The last thermo line of the stock settle deck, on 1 and on 2 MPI ranks."""
+    """The last thermo line and the settled heights (m, sorted) of the stock settle deck, on 1
+    and on 2 MPI ranks."""
     from flexchain_tools.liggghts import run_liggghts, thermo_tables
 
     final = {}
@@ -33,18 +36,20 @@ def settled(liggghts_binary, tmp_path_factory):
         output = run_liggghts(SETTLE_DECK, workdir, nprocs=nprocs, binary=liggghts_binary,
                               timeout=600)
         assert f"on {nprocs} procs" in output
-        final[nprocs] = thermo_tables(output)[-1].iloc[-1]
+        heights = np.sort(read_snapshot(workdir / "settled.dump").atoms["z"].to_numpy())
+        final[nprocs] = (thermo_tables(output)[-1].iloc[-1], heights)
     return final
 
 
 @pytest.mark.parametrize("nprocs", [1, 2])
 def test_settle_keeps_every_sphere(settled, nprocs):
-    assert settled[nprocs]["Atoms"] == N_SPHERES
+    row, heights = settled[nprocs]
+    assert row["Atoms"] == N_SPHERES and len(heights) == N_SPHERES
 
 
 @pytest.mark.parametrize("nprocs", [1, 2])
 def test_settled_packing_is_at_rest_and_plausibly_high(settled, nprocs):
-    row = settled[nprocs]
+    row, _ = settled[nprocs]
     # At rest: kinetic energy per sphere far below the energy of a fall by one diameter.
     assert row["KinEng"] / N_SPHERES < 1e-3 * MASS * 9.81 * DIAMETER
     # Height of a packing of volume fraction phi on the floor: H = N V / (A phi). Random packings
@@ -56,9 +61,17 @@ def test_settled_packing_is_at_rest_and_plausibly_high(settled, nprocs):
     assert height[0.68] < row["zmax"] + DIAMETER / 2 < height[0.45] + DIAMETER
 
 
-def test_one_and_two_ranks_agree(settled):
-    assert settled[1]["Atoms"] == settled[2]["Atoms"]
-    assert settled[1]["zmean"] == pytest.approx(settled[2]["zmean"], rel=0.03)
+def test_one_and_two_ranks_settle_to_the_same_heights(settled):
+    """Another rank count sums the forces in another order, and the settle amplifies the
+    rounding, so the packings need not be equal. Measured on this deck with 1, 2, 3 and 4 ranks:
+    the mean height differed by at most 34 um (1 and 2 ranks: not at all), the sorted heights by
+    at most 0.87 mm at the top, and a two-sample Kolmogorov-Smirnov test between any two gave
+    p >= 0.98. Allowed: 0.1 mm on the mean (3 times the largest seen) and p > 0.01."""
+    (one, z1), (two, z2) = settled[1], settled[2]
+    assert abs(z1.mean() - z2.mean()) < 1e-4
+    assert one["zmean"] == pytest.approx(z1.mean(), abs=1e-8)       # the dump is the last state
+    assert stats.ks_2samp(z1, z2).pvalue > 0.01
+    assert abs(z1[-1] - z2[-1]) < DIAMETER / 2                     # the top (0.36 mm seen)
 
 
 def test_vtk_dump_reads_back_with_vtk(run_deck):
