@@ -4,9 +4,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
+from flexchain_tools.dump import read_local, read_snapshot
 from flexchain_tools.liggghts import LiggghtsError, run_liggghts
 
 STEEL = 7850.0      # kg/m^3
@@ -208,25 +208,13 @@ neigh_modify   delay 0
     return "".join(parts)
 
 
-def read_dump(path):
-    """The last snapshot of a dump custom/local file as a DataFrame."""
-    lines = Path(path).read_text().splitlines()
-    start = max(i for i, line in enumerate(lines) if line.startswith("ITEM: ATOMS")
-                or line.startswith("ITEM: ENTRIES"))
-    columns = lines[start].split()[2:]
-    rows = [[float(v) for v in line.split()] for line in lines[start + 1:] if line.strip()]
-    return pd.DataFrame(rows, columns=columns)
-
-
 def dump_forces(workdir):
-    df = read_dump(Path(workdir) / "forces.dump")
-    df["id"] = df["id"].astype(int)
-    return df.set_index("id").sort_index()
+    return read_snapshot(Path(workdir) / "forces.dump").atoms
 
 
 def dump_links(workdir):
     """Per-link energy and force from compute bond/local, keyed by the sorted atom-id pair."""
-    df = read_dump(Path(workdir) / "links.dump")
+    df = read_local(Path(workdir) / "links.dump")
     df.columns = ["a", "b", "eng", "force"]
     a = df[["a", "b"]].min(axis=1).astype(int)
     b = df[["a", "b"]].max(axis=1).astype(int)

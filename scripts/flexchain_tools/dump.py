@@ -1,9 +1,11 @@
-"""Reading LIGGGHTS text dumps (`dump custom`) into pandas.
+"""Reading LIGGGHTS text dumps (`dump custom`, and `dump local`) into pandas.
 
 A snapshot is the block
     ITEM: TIMESTEP / step / ITEM: NUMBER OF ATOMS / n / ITEM: BOX BOUNDS ... / 3 lines /
     ITEM: ATOMS col1 col2 ... / n rows
-and becomes a DataFrame indexed by the atom id, with the header's column names.
+and becomes a DataFrame indexed by the atom id, with the header's column names. A `dump local`
+(e.g. of compute bond/local) writes ENTRIES instead of ATOMS and has no id: read_local gives its
+rows in file order.
 """
 import io
 from dataclasses import dataclass
@@ -32,6 +34,7 @@ class _Entry:
     n_atoms: int
     box: np.ndarray
     columns: list
+    label: str               # ATOMS, or ENTRIES for a dump local
     offset: int              # byte offset of the first atom row
     line: int                # its line number (from 1), for messages
 
@@ -81,13 +84,13 @@ def index_dump(path) -> list:
                                 f"'{line.decode(errors='replace').strip()[:60]}', expected "
                                 "'ITEM: TIMESTEP'")
             step = _number(handle, path, line_no + 1, int)
-            _expect(handle, path, line_no + 2, "ITEM: NUMBER OF ATOMS")
+            label = _expect(handle, path, line_no + 2, "ITEM: NUMBER OF ").split()[-1]
             n_atoms = _number(handle, path, line_no + 3, int)
             _expect(handle, path, line_no + 4, "ITEM: BOX BOUNDS")
             box = np.array([_number(handle, path, line_no + 5 + k, float) for k in range(3)])
             if box.shape != (3, 2):
                 raise DumpError(f"{path}: the box bounds of step {step} are incomplete")
-            header = _expect(handle, path, line_no + 8, "ITEM: ATOMS")
+            header = _expect(handle, path, line_no + 8, f"ITEM: {label}")
             columns = header.split()[2:]
             if not columns:
                 raise DumpError(f"{path}: the ITEM: ATOMS line of step {step} names no columns")
@@ -101,7 +104,7 @@ def index_dump(path) -> list:
                 last = row
             if not last.endswith(b"\n"):
                 raise DumpError(f"{path} is truncated: the last row of step {step} is incomplete")
-            entries.append(_Entry(step, n_atoms, box, columns, offset, line_no + 9))
+            entries.append(_Entry(step, n_atoms, box, columns, label, offset, line_no + 9))
             line_no += 8 + n_atoms
     if not entries:
         raise DumpError(f"{path} holds no snapshot")
@@ -139,6 +142,20 @@ def read_snapshots(path, require=("id",)) -> dict:
     return {entry.step: _read_atoms(path, entry, require) for entry in index_dump(path)}
 
 
+def read_local(path, step=None) -> pd.DataFrame:
+    """The rows of the snapshot at `step` (default: the last one) of a `dump local` file, in
+    file order, with the columns of its ITEM: ENTRIES line."""
+    path = Path(path)
+    entries = index_dump(path)
+    matches = [entry for entry in entries if step is None or entry.step == step]
+    if not matches:
+        raise DumpError(f"{path} has no snapshot at step {step}")
+    entry = matches[-1]
+    if entry.n_atoms == 0:     # e.g. no link at all
+        return pd.DataFrame({name: pd.Series(dtype=float) for name in entry.columns})
+    return _read_rows(path, entry)
+
+
 def _read_atoms(path, entry, require) -> pd.DataFrame:
     required = ["id", *[name for name in require if name != "id"]]
     missing = [name for name in required if name not in entry.columns]
@@ -146,6 +163,13 @@ def _read_atoms(path, entry, require) -> pd.DataFrame:
         raise DumpError(f"{path}: step {entry.step} lacks the column(s) {', '.join(missing)}; "
                         f"it has {' '.join(entry.columns)} (dump custom with "
                         f"{' '.join(required)} is needed)")
+    atoms = _read_rows(path, entry)
+    if atoms["id"].duplicated().any():
+        raise DumpError(f"{path}: step {entry.step} lists an atom id twice")
+    return atoms.set_index("id").sort_index()
+
+
+def _read_rows(path, entry) -> pd.DataFrame:
     with open(path, "rb") as handle:
         handle.seek(entry.offset)
         rows = b"".join(handle.readline() for _ in range(entry.n_atoms))
@@ -163,7 +187,5 @@ def _read_atoms(path, entry, require) -> pd.DataFrame:
         bad = int(atoms.isna().any(axis=1).to_numpy().argmax()) if len(atoms) else 0
         raise DumpError(f"{path}: step {entry.step} has a row with too few or bad values "
                         f"(line {entry.line + bad}); the file may be truncated or corrupt")
-    if atoms["id"].duplicated().any():
-        raise DumpError(f"{path}: step {entry.step} lists an atom id twice")
-    return atoms.set_index("id").sort_index()
+    return atoms
 
