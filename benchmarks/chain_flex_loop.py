@@ -5,7 +5,7 @@ free flight at rest with a negligible k_theta (the beads do not move measurably,
 active angles does not change). LIGGGHTS's "Bond time" (bonds + angles) is the angle loop alone here.
 Variants, all run side by side in one invocation of this script:
   inactive   theta0 = 100 deg: every angle is above theta0 (geometry + early exit)
-  active     theta0 = 140 deg: every angle gets a force (the seed's case)
+  active     theta0 = 140 deg: every angle gets a force (the model's case)
   damped     theta0 = 140 deg, damping 0.5: as active, plus the dashpot
   no-angles  the same beads without angle_style (the Bond time must be ~0: the baseline)
 

@@ -4,7 +4,7 @@
 
    angle_style chain/flex (see angle_chain_flex.h and docs/chain-flex.md)
 
-   Triplet (i1, i2, i3), i2 the centre, is the seed's (x1, x0, x2):
+   Triplet (i1, i2, i3), i2 the centre, is the model's (x1, x0, x2):
      r1 = x1 - x0, r2 = x2 - x0                                  eqs. 16-17
      theta = angle(r1, r2)                                       eq. 18
      theta >= theta0: free bending, no force

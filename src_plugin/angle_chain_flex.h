@@ -3,7 +3,7 @@
    GNU General Public License, version 2 or later (as LIGGGHTS).
 
    angle_style chain/flex: the flex-angle stop of the chain's links
-   (eqs. 16-25 of the seed, with the direction of eqs. 19-20 corrected so
+   (eqs. 16-25 of docs/model.md, with the direction of eqs. 19-20 corrected so
    that the forces open the angle). See docs/chain-flex.md.
 ------------------------------------------------------------------------- */
 
@@ -41,7 +41,7 @@ class AngleChainFlex : public Angle {
   double *cos_theta0;   // its cosine, for the cheap free-bending test
   double *sin_theta0;   // and sine, for theta0 - theta without atan2
   double *theta0_deg;   // the same as given (degrees), for restart and data files
-  double *damping;      // dashpot ratio beta (dimensionless), 0 = the seed
+  double *damping;      // dashpot ratio beta (dimensionless), 0 = the model
 
   int *bent;            // compute(): the angles not clearly free, by their index in anglelist
   int maxbent;

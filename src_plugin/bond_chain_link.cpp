@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    flexchain: bond_style chain/link, the link of a flexible granular chain
-   (eq. 15 of the seed). LIGGGHTS 3.8 plugin, GPL v2 or later.
+   (eq. 15 of docs/model.md). LIGGGHTS 3.8 plugin, GPL v2 or later.
    See docs/chain-link.md for the model, units and checks.
 ------------------------------------------------------------------------- */
 
@@ -78,7 +78,7 @@ inline double BondChainLink::stiffness(int type, double g) const
 
 /* ----------------------------------------------------------------------
    dashpot 2*beta*sqrt(m_avg*k_branch) on the rate of change of the centre
-   distance, m_avg = (m_i+m_j)/2 as in the seed's contact model; > 0 pushes apart
+   distance, m_avg = (m_i+m_j)/2 as in the model's contact model; > 0 pushes apart
 ------------------------------------------------------------------------- */
 
 inline double BondChainLink::dashpot(int type, double k_branch, int i, int j,

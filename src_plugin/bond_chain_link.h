@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    flexchain: link between two beads of a flexible granular chain
-   (eq. 15 of the seed). LIGGGHTS 3.8 plugin, GPL v2 or later.
+   (eq. 15 of docs/model.md). LIGGGHTS 3.8 plugin, GPL v2 or later.
 
    Gap g = |x_j - x_i| - (R_i + R_j); force along the line of centres:
      g <= 0        repulsion  k_c*(-g)

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    flexchain: linear spring-dashpot normal contact with damping ratios
-   (PFC3D-style linear contact model, eqs. 9-10 of the flexchain seed).
+   (PFC3D-style linear contact model, eqs. 9-10 of docs/model.md).
 
      F_n = k_n*delta_n - 2*beta_n*sqrt(m*k_n)*v_n        (v_n < 0: approach)
 

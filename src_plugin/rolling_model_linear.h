@@ -1,12 +1,12 @@
 /* ----------------------------------------------------------------------
-   flexchain: incremental linear rolling resistance (eqs. 13-14 of the
-   flexchain seed, PFC3D's rolling resistance linear model).
+   flexchain: incremental linear rolling resistance (eqs. 13-14 of
+   docs/model.md, PFC3D's rolling resistance linear model).
 
      dM_r = k_r * (omega_i - omega_j)_t * dt,   k_r = k_t * R_r^2
      |M_r| <= mu_r * R_r * |F_n|
      torque on i: -M_r, on j: +M_r
 
-   R_r = (R_i+R_j)/2 by default (d0/2 in the seed), R_i*R_j/(R_i+R_j) with
+   R_r = (R_i+R_j)/2 by default (d0/2 in the source), R_i*R_j/(R_i+R_j) with
    "effectiveLever on", R_i for a wall. Eq. 13 as printed, k_s*(d0/2)*dtheta,
    is a force, not a moment; k_t*R_r^2 is the stiffness that makes it one.
    (omega)_t is the part of the relative angular velocity perpendicular to the

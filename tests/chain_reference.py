@@ -1,5 +1,5 @@
-"""Independent reference values for bond_style chain/link (eq. 15 of the seed) and helpers that
-write the small LIGGGHTS data files and decks of tests/test_chain_link.py."""
+"""Independent reference values for bond_style chain/link (eq. 15 of docs/model.md) and helpers
+that write the small LIGGGHTS data files and decks of tests/test_chain_link.py."""
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -10,8 +10,8 @@ from flexchain_tools.dump import read_local, read_snapshot
 from flexchain_tools.liggghts import LiggghtsError, run_liggghts
 
 STEEL = 7850.0      # kg/m^3
-D0 = 2.0e-3         # m, the seed's bead diameter
-L0 = 1.0e-3         # m, the seed's link elongation length
+D0 = 2.0e-3         # m, the model's bead diameter
+L0 = 1.0e-3         # m, the model's link elongation length
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Independent numpy reference of the seed's frictional contact (eqs. 9-14) and deck helpers.
+"""Independent numpy reference of the model's frictional contact (eqs. 9-14) and deck helpers.
 
 The reference follows the equations as documented in docs/contact-models.md, not the C++:
 normal  F_n = k_n*delta - 2*beta_n*sqrt(m*k_n)*v_n, clamped at 0 unless limit_force is off;

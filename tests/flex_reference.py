@@ -1,7 +1,7 @@
-"""An independent numpy version of the seed's flex-angle law (eqs. 16-25), and the data-file, deck and
+"""An independent numpy version of the model's flex-angle law (eqs. 16-25), and the data-file, deck and
 dump helpers of test_chain_flex.py.
 
-The force law follows the seed's construction with cross products (eqs. 19-20), with the direction
+The force law follows the model's construction with cross products (eqs. 19-20), with the direction
 reversed as issue 3 requires: the printed (r1 x r2) x r1 points from r1 towards r2, which closes the
 angle; the stop must open it. The LIGGGHTS style uses a different but equivalent closed form, so the
 two agree only if both are right.
@@ -12,7 +12,7 @@ import numpy as np
 
 from flexchain_tools.dump import read_snapshots as read_dump  # {step: frame by id}
 
-DIAMETER = 0.002          # m, the seed's d0
+DIAMETER = 0.002          # m, the model's d0
 DENSITY = 7850.0          # kg/m^3, steel
 MASS = DENSITY * np.pi * DIAMETER**3 / 6
 

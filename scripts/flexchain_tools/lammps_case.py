@@ -1,10 +1,10 @@
 """The LAMMPS case of `scripts/flexchain bench`: the flexchain model in stock LAMMPS styles.
 
-The seed's model (inputs/model.settings, docs/styles.md) maps onto
+The model (docs/model.md; values in inputs/model.settings) maps onto
   contacts   pair_style granular hooke + damping velocity + tangential linear_history +
              rolling sds + limit_damping, the walls fix wall/gran granular with the same models
   link       bond_style table linear (eq. 15's three linear branches, exact)
-  flex stop  angle_style table linear (a constant stiffness: the seed's split is r-dependent)
+  flex stop  angle_style table linear (a constant stiffness: the model's split is r-dependent)
 docs/lammps-mapping.md gives every parameter's mapping and where it is not exact.
 
 The data file is chain_builder's: LAMMPS's `atom_style hybrid sphere angle` reads the Atoms
@@ -77,11 +77,11 @@ def link_grid(model):
 
 
 def flex_stiffness(model):
-    """The constant moment stiffness K (N m/rad) of the angle table. The seed's force on an outer
+    """The constant moment stiffness K (N m/rad) of the angle table. The model's force on an outer
     bead, k_theta*dtheta*|r_other|/(|r1|+|r2|), is that of a moment k_theta*L*dtheta about the
     centre, L = |r1||r2|/(|r1|+|r2|). LAMMPS's table depends on theta only, so L is that of two
     links of d0 + l0/2, the middle of the free range (and the builder's link): L = (d0 + l0/2)/2.
-    At other lengths LAMMPS's forces are the seed's times L_ref/L (docs/lammps-mapping.md)."""
+    At other lengths LAMMPS's forces are the model's times L_ref/L (docs/lammps-mapping.md)."""
     return model["k_theta"] * (model["d0"] + model["l0"] / 2) / 2
 
 
@@ -109,7 +109,7 @@ def write_tables(model: dict, directory) -> dict:
                      in enumerate(zip(r.tolist(), energy.tolist(), force.tolist())))
     with atomic_path(bond_path) as temporary:
         temporary.write_text(
-            "# flexchain link (seed eq. 15) for bond_style table linear: r (m), E (J), F (N, > 0\n"
+            "# flexchain link (eq. 15) for bond_style table linear: r (m), E (J), F (N, > 0\n"
             "# pushes apart); nodes = LAMMPS's grid, kinks at r = d0 and d0 + l0 on nodes\n\n"
             f"{BOND_KEYWORD}\nN {len(r)} EQ {model['d0']!r}\n\n{rows}\n")
 
@@ -146,7 +146,7 @@ def lammps_parameters(model: dict, mass: float) -> dict:
                 = R/2 between equal beads, R on a flat wall; ours is k_t*R_r^2*theta capped at
                 mu_r*R_r*F_n with R_r = R (beads, (R_i+R_j)/2) and R (wall). So k_roll =
                 k_t*(R_r/R_eff)^2 and mu_roll = mu_r*R_r/R_eff: 4 k_t, 2 mu_r between beads and
-                k_t, mu_r on a wall; no rolling dashpot (gamma_roll = 0), as in the seed.
+                k_t, mu_r on a wall; no rolling dashpot (gamma_roll = 0), as in the model.
     """
     eta_n = 2 * model["beta_n"] * math.sqrt(mass * model["kn"])
     gamma_t = 2 * model["beta_t"] * math.sqrt(mass * model["kt"])

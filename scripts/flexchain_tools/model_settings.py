@@ -1,6 +1,6 @@
 """The model's parameters as Python numbers, from the LIGGGHTS include file inputs/model.settings.
 
-The file is the single source of the seed's values; other codes (e.g. the LAMMPS case of the
+The file is the single source of the model's values; other codes (e.g. the LAMMPS case of the
 benchmark) take their numbers from here. Only `variable NAME index VALUE` lines are read, with the
 semantics of LIGGGHTS/LAMMPS index variables: the first definition of a name wins, so overrides
 (like `-var NAME VALUE` on the command line) are set before the file is read, and `${name}` in a
