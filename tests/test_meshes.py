@@ -7,6 +7,7 @@ import pytest
 from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkIOGeometry import vtkSTLReader
 
+from contact_reference import Material, material_fixes
 from flexchain_tools import meshes
 from flexchain_tools.dump import read_snapshot
 
@@ -58,7 +59,7 @@ def test_bad_triangles_are_refused_and_leave_no_file(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-DECK = """\
+DECK_TEMPLATE = """\
 atom_style     granular
 atom_modify    map array
 boundary       f f f
@@ -69,13 +70,7 @@ region         box block -0.02 0.02 -0.02 0.02 -0.005 0.04 units box
 create_box     1 box
 neighbor       0.0005 bin
 neigh_modify   delay 0
-fix  m1 all property/global kn                         peratomtypepair 1 1e6
-fix  m2 all property/global kt                         peratomtypepair 1 1e6
-fix  m3 all property/global dampingRatioNormal         peratomtypepair 1 0.2
-fix  m4 all property/global dampingRatioTangential     peratomtypepair 1 0.2
-fix  m5 all property/global coefficientFriction        peratomtypepair 1 0.5
-fix  m6 all property/global coefficientRollingFriction peratomtypepair 1 0.5
-pair_style     gran model hooke/ratio tangential history rolling_friction linear
+{material}pair_style     gran model hooke/ratio tangential history rolling_friction linear
 pair_coeff     * *
 timestep       8e-7
 fix  tube all mesh/surface file tube.stl type 1 curvature 6
@@ -94,6 +89,7 @@ thermo_modify  lost error
 run            250000
 write_dump     all custom final.dump id x y z vx vy vz
 """
+DECK = DECK_TEMPLATE.format(material=material_fixes(Material()))   # k = 1e6 N/m, beta 0.2, mu 0.5
 
 
 def test_liggghts_reads_the_meshes_and_beads_stay_in_the_tube_and_rest_on_the_disk(run_deck,
