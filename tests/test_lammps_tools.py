@@ -79,3 +79,22 @@ def test_a_failing_deck_raises_with_its_error_and_tail(tmp_path):
 
 def test_lammps_version():
     assert lammps_env.lammps_version().startswith("22 Jul 2025 - Update 4")
+
+
+def test_building_a_command_installs_nothing(tmp_path, monkeypatch):
+    """Only running LAMMPS sets up .venv-lammps; a command for a missing environment is a clear
+    error, and one for a present environment needs no install check."""
+    def no_install():
+        raise AssertionError("lammps_command must not set up .venv-lammps")
+
+    monkeypatch.setattr(lammps_env, "ensure_lammps_env", no_install)
+    monkeypatch.setattr(lammps_env, "VENV", tmp_path / "missing")
+    with pytest.raises(UserError, match=".venv-lammps is not set up"):
+        lammps_env.lammps_command("in.deck", nprocs=2)
+    (tmp_path / "venv" / "bin").mkdir(parents=True)
+    for tool in ("lmp", "mpirun"):
+        (tmp_path / "venv" / "bin" / tool).write_text("")
+    monkeypatch.setattr(lammps_env, "VENV", tmp_path / "venv")
+    command = lammps_env.lammps_command("in.deck", nprocs=2, variables={"steps": 10})
+    assert command[-4:] == ["-nocite", "-var", "steps", "10"]
+    assert str(tmp_path / "venv" / "bin" / "mpirun") in command
