@@ -23,8 +23,13 @@ from pathlib import Path
 def settle(repo: Path, out: Path, chain_length: int, preset: str, seed: int, nprocs: int) -> dict:
     sys.path.insert(0, str(repo / "scripts"))
     from flexchain_tools.heap import INPUTS, PRESETS, HeapCase, create_run_folder
-    from flexchain_tools.liggghts import liggghts_command, run_loops
+    from flexchain_tools.chain_builder import bead_volume
+    from flexchain_tools.liggghts import liggghts_command
     from flexchain_tools.model_settings import read_model_settings
+    try:
+        from flexchain_tools.run_log import run_loops
+    except ImportError:    # a checkout from before run_log.py
+        from flexchain_tools.liggghts import run_loops
 
     case = HeapCase("lift", chain_length, 0.3, PRESETS[preset], seed)
     prepared = create_run_folder(case, out)
@@ -48,7 +53,7 @@ def settle(repo: Path, out: Path, chain_length: int, preset: str, seed: int, npr
     height = float(match.group(1))          # c_zmax + d0 = highest bead top + d0/2
     top = height - d0 / 2
     radius = float(prepared["variables"]["cylinder_radius"])
-    volume = prepared["n_beads"] * math.pi * d0**3 / 6
+    volume = prepared["n_beads"] * bead_volume(d0)
     return {"repo": str(repo), "chain_length": chain_length, "seed": seed,
             "settled_top_m": top, "aspect_ratio": top / (2 * radius),
             "packing_fraction": volume / (math.pi * radius**2 * top),

@@ -3,7 +3,7 @@
    GNU General Public License, version 2 or later (as LIGGGHTS).
 
    angle_style chain/flex: the flex-angle stop of the chain's links
-   (eqs. 16-25 of the seed, with the direction of eqs. 19-20 corrected so
+   (eqs. 16-25 of docs/model.md, with the direction of eqs. 19-20 corrected so
    that the forces open the angle). See docs/chain-flex.md.
 ------------------------------------------------------------------------- */
 
@@ -41,7 +41,7 @@ class AngleChainFlex : public Angle {
   double *cos_theta0;   // its cosine, for the cheap free-bending test
   double *sin_theta0;   // and sine, for theta0 - theta without atan2
   double *theta0_deg;   // the same as given (degrees), for restart and data files
-  double *damping;      // dashpot ratio beta (dimensionless), 0 = the seed
+  double *damping;      // dashpot ratio beta (dimensionless), 0 = the model
 
   int *bent;            // compute(): the angles not clearly free, by their index in anglelist
   int maxbent;
@@ -51,7 +51,14 @@ class AngleChainFlex : public Angle {
 
   void report_folded();
 
+  int find_bent();
+  void stop(int n, int eflag);
   inline bool closing(int type, double dot, double cross, double rr, double &dtheta) const;
+  inline void opening_directions(const double *del1, const double *del2, double ir1,
+                                 double ir2, double *g1, double *g2) const;
+  inline double dashpot(const int *a, int type, const double *g1, const double *g2,
+                        double ir1, double ir2, double rr_cross, double lever) const;
+  inline void apply(const int *a, const double *f1, const double *f3);
   void allocate();
   void check_timestep();
   double bead_mass(int) const;

@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    flexchain: bond_style chain/link, the link of a flexible granular chain
-   (eq. 15 of the seed). LIGGGHTS 3.8 plugin, GPL v2 or later.
+   (eq. 15 of docs/model.md). LIGGGHTS 3.8 plugin, GPL v2 or later.
    See docs/chain-link.md for the model, units and checks.
 ------------------------------------------------------------------------- */
 
@@ -18,11 +18,10 @@
 #include "fix_property_global.h"
 #include "memory.h"
 #include "error.h"
+#include "chain_timestep.h"
 
 using namespace LAMMPS_NS;
-
-// warn when dt exceeds this fraction of sqrt(m_eff/k), m_eff = m_min/2 (two equal lightest beads)
-static const double DT_FRACTION = 0.2;
+using ChainTimestep::DT_FRACTION;   // of sqrt(m_eff/k), m_eff = m_min/2 (two lightest beads)
 // a link stretched beyond l0 + STRETCH_WARN*d (d = R_i + R_j) means dt or k_nt2 is wrong
 static const double STRETCH_WARN = 0.25;
 
@@ -79,7 +78,7 @@ inline double BondChainLink::stiffness(int type, double g) const
 
 /* ----------------------------------------------------------------------
    dashpot 2*beta*sqrt(m_avg*k_branch) on the rate of change of the centre
-   distance, m_avg = (m_i+m_j)/2 as in the seed's contact model; > 0 pushes apart
+   distance, m_avg = (m_i+m_j)/2 as in the model's contact model; > 0 pushes apart
 ------------------------------------------------------------------------- */
 
 inline double BondChainLink::dashpot(int type, double k_branch, int i, int j,

@@ -3,9 +3,11 @@
 A snapshot is the block
     ITEM: TIMESTEP / step / ITEM: NUMBER OF ATOMS / n / ITEM: BOX BOUNDS ... / 3 lines /
     ITEM: ATOMS col1 col2 ... / n rows
-and becomes a DataFrame indexed by the atom id, with the header's column names. The decks' links
-dump has the same blocks with LINKS in place of ATOMS (`dump_modify links label LINKS`), one row
-per link; read_links names its columns (LINK_COLUMNS).
+and becomes a DataFrame indexed by the atom id, with the header's column names. A `dump local`
+(e.g. of compute bond/local) writes ENTRIES instead of ATOMS, or the word that `dump_modify label`
+sets, and its rows have no id: read_local gives them in file order. The decks' links dump is one
+(`dump_modify links label LINKS`, one row per link); read_links names its columns
+(LINK_COLUMNS).
 """
 import io
 from dataclasses import dataclass
@@ -54,6 +56,7 @@ class _Entry:
     n_atoms: int
     box: np.ndarray
     columns: list
+    label: str               # the word of the ITEM lines: ATOMS, ENTRIES, LINKS, ...
     offset: int              # byte offset of the first atom row
     line: int                # its line number (from 1), for messages
 
@@ -81,10 +84,9 @@ def _number(handle, path, line_no, kind):
                         f"'{line.decode(errors='replace').strip()[:60]}'") from None
 
 
-def index_dump(path, label="ATOMS") -> list:
-    """The snapshots in a dump: step, row count, box, columns and where their rows begin.
-
-    `label` is the word of the dump's ITEM lines: ATOMS, or what dump_modify label set."""
+def index_dump(path) -> list:
+    """The snapshots in a dump: step, row count, box, columns, label and where their rows
+    begin."""
     path = Path(path)
     if not path.is_file():
         raise DumpError(f"{path} does not exist or is not a file")
@@ -105,7 +107,7 @@ def index_dump(path, label="ATOMS") -> list:
                                 f"'{line.decode(errors='replace').strip()[:60]}', expected "
                                 "'ITEM: TIMESTEP'")
             step = _number(handle, path, line_no + 1, int)
-            _expect(handle, path, line_no + 2, f"ITEM: NUMBER OF {label}")
+            label = _expect(handle, path, line_no + 2, "ITEM: NUMBER OF ").split()[-1]
             n_atoms = _number(handle, path, line_no + 3, int)
             _expect(handle, path, line_no + 4, "ITEM: BOX BOUNDS")
             box = np.array([_number(handle, path, line_no + 5 + k, float) for k in range(3)])
@@ -126,7 +128,7 @@ def index_dump(path, label="ATOMS") -> list:
                 last = row
             if not last.endswith(b"\n"):
                 raise DumpError(f"{path} is truncated: the last row of step {step} is incomplete")
-            entries.append(_Entry(step, n_atoms, box, columns, offset, line_no + 9))
+            entries.append(_Entry(step, n_atoms, box, columns, label, offset, line_no + 9))
             line_no += 8 + n_atoms
     if not entries:
         raise DumpError(f"{path} holds no snapshot")
@@ -171,7 +173,9 @@ def read_links(path, step=None) -> LinkSnapshot:
     Columns: batom1 batom2 (the beads' atom ids) btype dist (centre distance, m) eng (J) force
     (N, positive = pushing apart); older dumps have index dist eng force (has_ids is False)."""
     path = Path(path)
-    entry = _pick(path, index_dump(path, label="LINKS"), step)
+    entry = _pick(path, index_dump(path), step)
+    if entry.label != "LINKS":
+        raise DumpError(f"{path} is not a links dump: its rows are {entry.label}, not LINKS")
     for names in (LINK_COLUMNS, OLD_LINK_COLUMNS):
         if entry.columns == list(names):
             break
@@ -184,6 +188,13 @@ def read_links(path, step=None) -> LinkSnapshot:
         if name in links.columns:
             links[name] = links[name].astype(np.int64)
     return LinkSnapshot(entry.step, entry.box, links, path)
+
+
+def read_local(path, step=None) -> pd.DataFrame:
+    """The rows of the snapshot at `step` (default: the last one) of a `dump local` file, in
+    file order, with the columns of its ITEM line."""
+    path = Path(path)
+    return _read_rows(path, _pick(path, index_dump(path), step))
 
 
 def _pick(path, entries, step):

@@ -23,16 +23,19 @@ import numpy as np
 
 from flexchain_tools import meshes
 from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
+from flexchain_tools.chain_builder import (BUILD_PACKING, Cylinder, bead_volume, build_chains,
+                                           write_data_file)
 from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops
+from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
+from flexchain_tools.model_settings import read_model_settings
 from flexchain_tools.repose_report import analyse_dump
+from flexchain_tools.run_log import failure, run_loops
 
 INPUTS = REPO_ROOT / "inputs"
 PROTOCOLS = ("lift", "pour")
-DIAMETER = 2e-3         # d0 (m)
-DENSITY = 7850.0        # steel (kg/m^3)
-BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it reaches ~0.12)
+_MODEL = read_model_settings()
+DIAMETER = _MODEL["d0"]          # (m), from inputs/model.settings
+DENSITY = _MODEL["density"]      # (kg/m^3)
 # The lift deck's settle: the loose fill falls and comes to rest at SETTLE_KN (with the time step
 # that it allows), then relaxes at the run's own stiffness for up to MAX_RELAX_TIME.
 SETTLE_KN = 1.0e4       # N/m
@@ -65,8 +68,8 @@ PRESETS = {
 
 
 def stable_time_step(kn: float) -> float:
-    """dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead, to two digits (s)."""
-    mass = DENSITY * math.pi * DIAMETER**3 / 6
+    """dt = 0.2*sqrt(m/(2 k_n)) for the model's bead, to two digits (s)."""
+    mass = DENSITY * bead_volume(DIAMETER)
     return float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
 
 
@@ -124,7 +127,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     """Build the chains, write chains.data and the wall meshes; return the deck's variables."""
     p = case.preset
     radius = p.container_radius
-    volume = case.n_chains * case.chain_length * math.pi * DIAMETER**3 / 6
+    volume = case.n_chains * case.chain_length * bead_volume(DIAMETER)
     build_height = 1.5 * volume / (BUILD_PACKING * math.pi * radius**2) + 4 * DIAMETER
     chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
                           diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
@@ -276,8 +279,8 @@ def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_na
     text = "".join(output)
     if process.returncode == 0 and "flexchain: finished" in text:
         return True, text
-    error = re.search(r"^ERROR.*$", text, re.MULTILINE)
-    return False, error.group(0) if error else f"LIGGGHTS exited with code {process.returncode}"
+    return False, (failure(text, process.returncode, "LIGGGHTS")
+                   or "LIGGGHTS ended without printing 'flexchain: finished'")
 
 
 def liggghts_version(log_text: str) -> str:
