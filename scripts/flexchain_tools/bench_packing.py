@@ -1,8 +1,8 @@
 """The settled packing that every case of `flexchain bench` starts from, built once and cached.
 
 Chains of M beads grow in a square box (chain_builder) and settle under gravity onto the floor,
-between the box's four side walls, with inputs/bench/in.bench: first soft (k = 1e4 N/m,
-dt = 8e-6 s; a static overlap is then about 4e-7 m under a dozen layers), then for
+between the box's four side walls, with inputs/bench/in.bench: first soft (heap.SETTLE_KN = 1e4 N/m,
+dt = 8.1e-6 s; a static overlap is then about 4e-7 m under a dozen layers), then for
 STIFF_SETTLE_TIME at the model's own stiffness, which releases the soft overlaps. The unlinked
 cases use a packing of their own (M = 1, as many beads): removing the links from the settled
 chains would release the link tension that holds their contacts (nearly 90% open within 1000
@@ -29,6 +29,7 @@ from flexchain_tools.chain_builder import (BUILD_PACKING, Box, bead_volume, buil
                                            write_data_file)
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
+from flexchain_tools.heap import SETTLE_KN, stable_time_step
 from flexchain_tools.liggghts import REPO_ROOT, run_liggghts
 from flexchain_tools.model_settings import MODEL_SETTINGS, read_model_settings
 from flexchain_tools.run_log import LiggghtsError, thermo_tables
@@ -36,8 +37,7 @@ from flexchain_tools.run_log import LiggghtsError, thermo_tables
 INPUTS = REPO_ROOT / "inputs"
 BENCH_DECK = INPUTS / "bench" / "in.bench"
 SETTLED_PACKING = 0.6     # volume fraction assumed when sizing the box
-SETTLE_KN = 1.0e4         # N/m, with the links' k_nt2 and k_c
-SETTLE_DT = 8.0e-6        # s: 0.2*sqrt(m/(2 k)) at k = 1e4 N/m
+SETTLE_DT = stable_time_step(SETTLE_KN)   # the heaps' soft stiffness (heap.SETTLE_KN), its dt
 STIFF_SETTLE_TIME = 0.05  # s at the model's stiffness after the soft settle
 # Files whose content shapes the packing: a change to any of them makes a new cache entry.
 TOOLS = REPO_ROOT / "scripts" / "flexchain_tools"
@@ -86,6 +86,7 @@ def _cache_key(request: PackingRequest) -> str:
     digest = hashlib.sha256(json.dumps(asdict(request), sort_keys=True).encode())
     for path in SHAPING_FILES:
         digest.update(path.read_bytes())
+    digest.update(repr((SETTLE_KN, SETTLE_DT)).encode())   # defined in heap.py
     return digest.hexdigest()[:16]
 
 
