@@ -25,8 +25,8 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.chain_builder import (BUILD_PACKING, Box, bead_volume, build_chains,
-                                           write_data_file)
+from flexchain_tools.chain_builder import (BUILD_PACKING, LOOSEST_GROWTH, Box, bead_volume,
+                                           build_chains, write_data_file)
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import SETTLE_KN, stable_time_step
@@ -134,8 +134,8 @@ def _build(request: PackingRequest, work: Path, nprocs: int) -> dict:
     n_chains = request.beads // request.chain_length
     beads = n_chains * request.chain_length
     side = box_side(beads, diameter)
-    fill = beads * bead_volume(diameter) / (BUILD_PACKING * side**2)
-    box = Box(side, side, 2.0 * fill + 4 * diameter)
+    fill = beads * bead_volume(diameter) / (LOOSEST_GROWTH * side**2)
+    box = Box(side, side, fill + 4 * diameter)
     chains = build_chains(n_chains, request.chain_length, box, diameter=diameter,
                           density=density, packing=BUILD_PACKING, seed=request.seed)
     # Falling from the top of the column takes sqrt(2 h/g); twice that, and 0.1 s to calm down,

@@ -30,9 +30,13 @@ from scipy.spatial import cKDTree
 from flexchain_tools.atomic import atomic_path
 from flexchain_tools.errors import UserError
 
-# The volume fraction at which the workflows (heap, bench packing) grow their chains, loose enough
-# for the growth to finish quickly; the builder reaches a little more (~0.12).
-BUILD_PACKING = 0.1
+# The volume fraction that the workflows (heap, bench packing) ask the builder for: as dense as
+# random growth gets, which shortens the fall of the loose fill. It stalls below: measured on
+# 2,400 beads in a 9.5 mm tube, 0.29 for free beads, 0.155 for chains of 12 and 0.13 for chains
+# of 24 (against 0.12, 0.10 and 0.095 when asked for 0.12). Containers are sized for
+# LOOSEST_GROWTH, below the loosest fill the growth ends at.
+BUILD_PACKING = 0.3
+LOOSEST_GROWTH = 0.09
 CELL_CAPACITY = 8          # centres at least one diameter apart: at most 8 in a cube of side d
 CANDIDATES_PER_ROUND = 4   # proposals per chain and round, more when few chains are left:
 CANDIDATES_PER_ROUND_MAX = 16

@@ -23,8 +23,8 @@ import numpy as np
 
 from flexchain_tools import meshes
 from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.chain_builder import (BUILD_PACKING, Cylinder, bead_volume, build_chains,
-                                           write_data_file)
+from flexchain_tools.chain_builder import (BUILD_PACKING, LOOSEST_GROWTH, Cylinder, bead_volume,
+                                           build_chains, write_data_file)
 from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
 from flexchain_tools.model_settings import read_model_settings
@@ -128,7 +128,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     p = case.preset
     radius = p.container_radius
     volume = case.n_chains * case.chain_length * bead_volume(DIAMETER)
-    build_height = 1.5 * volume / (BUILD_PACKING * math.pi * radius**2) + 4 * DIAMETER
+    build_height = volume / (LOOSEST_GROWTH * math.pi * radius**2) + 4 * DIAMETER
     chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
                           diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
                           seed=case.seed)
