@@ -27,12 +27,18 @@ def cone(angle_deg, base_radius, roughness=DIAMETER, centre=(0.0, 0.0), seed=0):
     """Random centres filling a cone of slope `angle_deg` and `base_radius` on z = 0 (centres at
     least one radius above the floor). The surface is loose: each centre is kept if it lies below
     the cone surface lowered by a uniform random depth in [0, roughness]."""
+    return frustum(angle_deg, base_radius, 0.0, roughness, centre, seed)
+
+
+def frustum(angle_deg, base_radius, top_radius, roughness=DIAMETER, centre=(0.0, 0.0), seed=0):
+    """As cone, cut flat at the height where its flank is `top_radius` from the axis: the shape
+    of a slumped column whose top did not move."""
     rng = np.random.default_rng(seed)
     slope = math.tan(math.radians(angle_deg))
-    height = base_radius * slope
+    height = (base_radius - top_radius) * slope
     points = _uniform_cylinder(rng, base_radius, height)
     r = np.hypot(points[:, 0], points[:, 1])
-    surface = (base_radius - r) * slope - roughness * rng.random(len(points))
+    surface = np.minimum((base_radius - r) * slope, height) - roughness * rng.random(len(points))
     points = points[(points[:, 2] <= surface)]
     points[:, 2] += DIAMETER / 2
     points[:, :2] += centre

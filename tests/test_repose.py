@@ -8,8 +8,9 @@ import pytest
 
 from flexchain_tools.cli import main
 from flexchain_tools.dump import DumpError, dump_steps, read_snapshot
-from flexchain_tools.repose import HEAP, NO_HEAP, HeapCriteria, measure_heap, surface_profile
-from repose_reference import DIAMETER, cone, cylinder_fill, dump_text
+from flexchain_tools.repose import (COLUMN, LAYER, PARTIAL, PILE, HeapCriteria, ShapeFeatures,
+                                    classify_regime, measure_heap, surface_profile)
+from repose_reference import DIAMETER, cone, cylinder_fill, dump_text, frustum
 
 
 @pytest.mark.parametrize("angle", [15, 20, 25, 30, 40, 50, 60])
@@ -18,7 +19,7 @@ def test_synthetic_cones_give_their_angle_within_one_degree(angle, seed):
     radius = 0.05
     frame = cone(angle, radius, seed=seed)
     m = measure_heap(frame)
-    assert m.status == HEAP, m.reason
+    assert m.regime == PILE, m.reason
     assert m.angle_deg == pytest.approx(angle, abs=1.0)
     assert 0 < m.angle_std_deg < 2.0
     assert m.n_beads == len(frame)
@@ -63,16 +64,55 @@ def test_the_profile_is_the_highest_bead_of_each_column():
     (0.010, 0.05, "standing column"),
     (0.016, 0.08, "standing column"),
 ])
-def test_flat_layers_and_standing_columns_are_no_heap(radius, height, kind):
+def test_flat_layers_and_standing_columns_are_not_piles(radius, height, kind):
     m = measure_heap(cylinder_fill(radius, height, seed=5))
-    assert m.status == NO_HEAP
+    assert m.regime == (LAYER if kind == "flat layer" else COLUMN)
     assert kind in m.reason
     summary = m.to_dict()
-    assert summary["status"] == "no heap"
+    assert summary["regime"] == m.regime and summary["regime_reason"] == m.reason
     assert summary["angle_of_repose_deg"] is None and summary["angle_std_deg"] is None
 
 
-def test_a_column_with_a_few_spilled_beads_is_still_no_heap():
+@pytest.mark.parametrize("angle", [30, 50])
+@pytest.mark.parametrize("top", [0.0, 0.1, 0.2])
+def test_cones_and_frusta_with_a_small_top_are_piles(angle, top):
+    m = measure_heap(frustum(angle, 0.05, top * 0.05, seed=7))
+    assert m.regime == PILE, m.reason
+    assert m.features.plateau_ratio <= HeapCriteria().max_pile_plateau
+    assert m.angle_deg == pytest.approx(angle, abs=1.5)
+
+
+@pytest.mark.parametrize("angle", [30, 50])
+@pytest.mark.parametrize("top", [0.35, 0.45])
+def test_frusta_with_a_wide_top_are_partial_and_give_no_angle(angle, top):
+    m = measure_heap(frustum(angle, 0.05, top * 0.05, seed=7))
+    assert m.regime == PARTIAL and "flat top" in m.reason
+    assert m.angle_deg is None
+    # the flank slope is still measured, and said to be no angle of repose
+    summary = m.to_dict()
+    assert summary["flank_slope_deg"] == pytest.approx(angle, abs=1.5)
+    assert summary["angle_of_repose_deg"] is None
+    assert "not an angle of repose" in summary["flank_slope_note"]
+
+
+def test_the_height_ratio_tells_a_standing_column_from_a_slumped_one():
+    # a frustum whose flat top covers 0.65 of its footprint: it is a column if it kept its
+    # settled height, a slumped column (partial) if it lost a third of it
+    shape = frustum(50, 0.05, 0.025, seed=8)
+    height = measure_heap(shape).height_m
+    assert measure_heap(shape).regime == PARTIAL              # unknown height: shape alone
+    standing = measure_heap(shape, settled_height=height)
+    assert standing.regime == COLUMN and standing.features.height_ratio == pytest.approx(1.0)
+    slumped = measure_heap(shape, settled_height=1.5 * height)
+    assert slumped.regime == PARTIAL
+    assert slumped.to_dict()["height_ratio"] == pytest.approx(2 / 3)
+    # a column that sank to 0.7 of its height with its walls upright did not stand
+    column = cylinder_fill(0.010, 0.05, seed=5)
+    sunk = measure_heap(column, settled_height=measure_heap(column).height_m / 0.7)
+    assert sunk.regime == PARTIAL and "slumped column" in sunk.reason
+
+
+def test_a_column_with_a_few_spilled_beads_is_still_a_column():
     column = cylinder_fill(0.012, 0.06, seed=6)
     rng = np.random.default_rng(6)
     r = rng.uniform(0.014, 0.04, 80)
@@ -81,12 +121,67 @@ def test_a_column_with_a_few_spilled_beads_is_still_no_heap():
                           "radius": DIAMETER / 2, "mol": 0, "type": 1})
     frame = pd.concat([column, spill], ignore_index=True)
     m = measure_heap(frame)
-    assert m.status == NO_HEAP and "standing column" in m.reason
+    assert m.regime == COLUMN and "standing column" in m.reason
 
 
-def test_too_few_beads_is_no_heap():
+def test_too_few_beads_are_no_pile():
     m = measure_heap(cone(30, 0.008, seed=1))
-    assert m.status == NO_HEAP and "too few beads" in m.reason
+    assert m.regime == LAYER and "too few beads" in m.reason
+
+
+def features(**changes):
+    """The features of a measured cone of 30 deg, with `changes`."""
+    base = dict(n_beads=5000, height_diameters=15.0, plateau_ratio=0.3, slenderness=0.75,
+                n_sectors=8, n_sectors_fitted=8, flank_slope_deg=30.0, height_ratio=None)
+    return ShapeFeatures(**{**base, **changes})
+
+
+# The real shapes the thresholds were chosen from (docs/repose.md, "Regimes")
+@pytest.mark.parametrize("shape, regime", [
+    # a clean cone of single beads: 8 of 8 sectors, 30.3 deg
+    (features(plateau_ratio=0.37, flank_slope_deg=30.3, height_ratio=0.5), PILE),
+    # a tall column of M = 12 collapsed into a rough mound
+    (features(plateau_ratio=0.38, n_sectors_fitted=7, flank_slope_deg=39.0, height_ratio=0.15),
+     PILE),
+    # the slumped M = 12 column of the default case (flat top)
+    (features(plateau_ratio=0.52, slenderness=1.17, flank_slope_deg=50.1, height_ratio=0.77),
+     PARTIAL),
+    (features(plateau_ratio=0.52, slenderness=1.17, flank_slope_deg=50.1), PARTIAL),
+    # a standing M = 24 column (plateau 0.66 measured; the slenderness and height ratio are
+    # those of a standing column of H/D 1)
+    (features(plateau_ratio=0.66, slenderness=1.9, flank_slope_deg=60.0, height_ratio=1.05),
+     COLUMN),
+    (features(plateau_ratio=0.66, slenderness=1.9, n_sectors_fitted=3, flank_slope_deg=None),
+     COLUMN),
+    # an M = 12 column that sank to half its height with upright walls (quick preset, H/D 3.3)
+    (features(plateau_ratio=0.67, slenderness=2.2, n_sectors_fitted=2, flank_slope_deg=None,
+              height_ratio=0.51), PARTIAL),
+])
+def test_the_real_shapes_get_their_regime(shape, regime):
+    assert classify_regime(shape)[0] == regime
+
+
+@pytest.mark.parametrize("changes, regime, words", [
+    ({}, PILE, ""),
+    ({"n_beads": 49}, LAYER, "too few beads for a heap (49 < 50)"),
+    ({"height_diameters": 2.9}, LAYER, "2.9 bead diameters high, below 3"),
+    ({"plateau_ratio": 0.46}, PARTIAL, "flat top spans 0.46 of its footprint radius (above 0.45)"),
+    ({"plateau_ratio": 0.6, "height_ratio": 0.9}, COLUMN, "0.90 of its settled height"),
+    ({"plateau_ratio": 0.6, "height_ratio": 0.89}, PARTIAL, "below 0.9"),
+    ({"plateau_ratio": 0.6, "slenderness": 0.49}, LAYER, "below 0.5"),
+    ({"flank_slope_deg": 81.0}, COLUMN, "walls: the flank is 81 deg steep, above 80"),
+    ({"n_sectors_fitted": 3, "flank_slope_deg": None}, COLUMN, "only 3 of 8 sectors"),
+    ({"n_sectors_fitted": 3, "flank_slope_deg": None, "slenderness": 0.3}, LAYER, "flat layer"),
+])
+def test_each_threshold_decides_where_it_is_documented(changes, regime, words):
+    got, reason = classify_regime(features(**changes))
+    assert got == regime and words in reason
+
+
+def test_the_thresholds_are_parameters():
+    shape = features(plateau_ratio=0.5)
+    assert classify_regime(shape)[0] == PARTIAL
+    assert classify_regime(shape, HeapCriteria(max_pile_plateau=0.55))[0] == PILE
 
 
 # --- the dump reader ---------------------------------------------------------------------------
@@ -165,7 +260,7 @@ def test_repose_command_prints_json_and_writes_profile_and_picture(tmp_path, cap
     path = write(run_dir, dump_text({0: cylinder_fill(0.02, 0.04), 9000: cone(33, 0.05, seed=8)}))
     assert main(["repose", str(path)]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["status"] == "heap" and result["step"] == 9000
+    assert result["regime"] == "pile" and result["step"] == 9000
     assert result["angle_of_repose_deg"] == pytest.approx(33, abs=1.0)
     for key in ("angle_std_deg", "height_m", "base_radius_m", "n_beads"):
         assert isinstance(result[key], (int, float))
@@ -177,13 +272,13 @@ def test_repose_command_prints_json_and_writes_profile_and_picture(tmp_path, cap
     assert json.loads((run_dir / "repose.json").read_text()) == result
 
 
-def test_repose_command_reports_no_heap_for_the_chosen_step(tmp_path, capsys):
+def test_repose_command_reports_a_column_for_the_chosen_step(tmp_path, capsys):
     path = write(tmp_path, dump_text({0: cylinder_fill(0.02, 0.04), 9000: cone(33, 0.05)}))
     out = tmp_path / "analysis"
     assert main(["repose", str(path), "--step", "0", "--out", str(out)]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["status"] == "no heap" and "standing column" in result["reason"]
-    assert result["angle_of_repose_deg"] is None
+    assert result["regime"] == "column" and "standing column" in result["regime_reason"]
+    assert result["angle_of_repose_deg"] is None and result["height_ratio"] is None
     assert (out / "heap.png").is_file() and (out / "profile.csv").is_file()
 
 
@@ -195,9 +290,21 @@ def test_repose_command_bad_dump_is_one_clear_line(tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dump.heap"]
 
 
+def test_repose_command_takes_the_settled_height(tmp_path, capsys):
+    shape = frustum(50, 0.05, 0.025, seed=8)
+    path = write(tmp_path, dump_text({0: shape}))
+    height = measure_heap(shape).height_m
+    assert main(["repose", str(path), "--settled-height", str(height / 0.95)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["regime"] == "column" and result["height_ratio"] == pytest.approx(0.95)
+    assert result["settled_height_m"] == pytest.approx(height / 0.95)
+    assert main(["repose", str(path), "--settled-height", "0"]) == 2
+    assert "--settled-height must be a positive height in m, got 0.0" in capsys.readouterr().err
+
+
 def test_criteria_are_parameters():
     frame = cone(30, 0.05, seed=2)
     strict = measure_heap(frame, criteria=HeapCriteria(max_angle_deg=20.0))
-    assert strict.status == NO_HEAP and "standing column" in strict.reason
+    assert strict.regime == COLUMN and "walls" in strict.reason
     assert measure_heap(frame, criteria=HeapCriteria(n_sectors=12)).angle_deg == pytest.approx(
         30, abs=1.0)

@@ -1,5 +1,6 @@
 """The picture of a measured heap: a side view coloured by chain and the fitted surface profile."""
 import math
+import textwrap
 
 import matplotlib
 
@@ -9,7 +10,7 @@ from matplotlib.collections import EllipseCollection  # noqa: E402
 import numpy as np  # noqa: E402
 
 from flexchain_tools.atomic import atomic_path  # noqa: E402
-from flexchain_tools.repose import HEAP  # noqa: E402
+from flexchain_tools.repose import PILE  # noqa: E402
 
 
 def plot_heap(frame, measurement, path, title=None):
@@ -59,7 +60,7 @@ def plot_heap(frame, measurement, path, title=None):
     prof.set_ylabel("surface height (mm)")
     prof.set_title(f"surface per sector ({len(fitted)} of {len(m.sectors)} fitted)", fontsize=10)
 
-    if m.status == HEAP:
+    if m.regime == PILE:
         slope = math.tan(math.radians(m.angle_deg))
         # the fitted flank from the heap's height down to the base
         r_top = max(0.0, m.base_radius_m - (m.height_m - m.diameter / 2) / slope)
@@ -67,12 +68,15 @@ def plot_heap(frame, measurement, path, title=None):
             r = np.array([r_top, m.base_radius_m])
             side.plot(sign * r * 1e3, (m.diameter / 2 + (m.base_radius_m - r) * slope) * 1e3,
                       "k--", lw=1.5)
-        headline = (f"angle of repose {m.angle_deg:.1f} ± {m.angle_std_deg:.1f} deg, "
+        headline = (f"pile: angle of repose {m.angle_deg:.1f} ± {m.angle_std_deg:.1f} deg, "
                     f"height {m.height_m * 1e3:.1f} mm, base radius {m.base_radius_m * 1e3:.1f} mm,"
                     f" {m.n_beads} beads")
     else:
-        headline = f"no heap: {m.reason} ({m.n_beads} beads)"
-    fig.suptitle(f"{title}\n{headline}" if title else headline, fontsize=11)
+        slope = "" if m.flank_slope_deg is None else \
+            f", flank slope {m.flank_slope_deg:.1f} deg (not an angle of repose)"
+        headline = f"{m.regime}: {m.reason}{slope} ({m.n_beads} beads)"
+    headline = "\n".join(textwrap.wrap(headline, 150))
+    fig.suptitle(f"{title}\n{headline}" if title else headline, fontsize=10)
     fig.tight_layout()
     with atomic_path(path) as temporary:
         fig.savefig(temporary, format="png", dpi=90)

@@ -10,14 +10,14 @@
    bins gives the sector's angle atan(-b) and its base radius, where the line comes down to half a
    bead diameter above the base (the bead tops of a heap's edge lie one diameter up, its centres
    half a diameter).
-3. Result. The angle of repose is the mean over the sectors with a fit, with their standard
-   deviation.
-
-It says "no heap" instead of giving a number when there are too few beads, the pile is lower than
-`min_height_diameters` bead diameters (a flat layer), its flat top reaches out to more than
-`max_plateau_ratio` of its footprint (a flat layer if it is wider than high, else a standing
-column), fewer than half of the sectors have a flank of at least `min_flank_bins` bins with a
-falling slope, or the mean angle exceeds `max_angle_deg` (a standing column).
+3. Flank slope: the mean over the sectors with a fit, with their standard deviation, once at
+   least half of the sectors have one.
+4. Regime. The shape is classified (classify_regime) as a `pile` (a cone: the angle of repose),
+   `partial` (a slumped column or frustum with a wide flat top: its flank slope is reported but it
+   is not an angle of repose), `column` (still standing) or `layer` (flat and low), from the
+   plateau ratio, the slenderness, the fitted sectors and, when the settled column's height is
+   known, the height ratio. Only a pile's flank slope is an angle of repose. The thresholds are
+   HeapCriteria's; docs/repose.md says how each was chosen.
 """
 import math
 from dataclasses import dataclass, field
@@ -26,60 +26,145 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-HEAP = "heap"
-NO_HEAP = "no heap"
+PILE, PARTIAL, COLUMN, LAYER = "pile", "partial", "column", "layer"
+REGIMES = (PILE, PARTIAL, COLUMN, LAYER)
 
 
 @dataclass(frozen=True)
 class HeapCriteria:
-    """Parameters of the measurement; the defaults are the documented ones (docs/repose.md)."""
+    """Parameters of the measurement; the defaults are the documented ones (docs/repose.md,
+    "Regimes", gives the shapes each threshold was chosen from)."""
     n_sectors: int = 8
     bin_width: Optional[float] = None       # m; default: one bead diameter
     column_width: Optional[float] = None    # m; default: two bead diameters
     cap_fraction: float = 0.8               # the top cap: surface above 80 % of the height
     toe_fraction: float = 0.2               # the toe: surface below 20 % of the height
-    min_beads: int = 50
-    min_height_diameters: float = 3.0
-    max_plateau_ratio: float = 0.6
-    min_flank_bins: int = 3
-    max_angle_deg: float = 80.0
+    min_flank_bins: int = 3                 # a sector's flank needs this many bins for a fit
+    # --- regime thresholds ---
+    min_beads: int = 50                     # fewer: a layer (nothing to measure)
+    min_height_diameters: float = 3.0       # lower: a layer
+    max_pile_plateau: float = 0.45          # wider flat top: not a cone (cones 0.12-0.38,
+                                            # a slumped column 0.52)
+    min_flat_top_plateau: float = 0.6       # a column's or a layer's flat top (slumped 0.52,
+                                            # standing 0.66)
+    max_angle_deg: float = 80.0             # steeper flanks: a column's walls
+    min_standing_height_ratio: float = 0.9  # a column kept at least this share of its height
+                                            # (a slumped column kept 0.77)
+    min_column_slenderness: float = 0.5     # height / footprint radius: a flat top lower than
+                                            # this is a layer
+
+
+@dataclass(frozen=True)
+class ShapeFeatures:
+    """The numbers that decide the regime of a measured shape."""
+    n_beads: int
+    height_diameters: float                 # the height in bead diameters
+    plateau_ratio: Optional[float]          # mean cap radius / mean footprint radius
+    slenderness: Optional[float]            # height / mean footprint radius
+    n_sectors: int
+    n_sectors_fitted: int
+    flank_slope_deg: Optional[float]        # mean over the fitted sectors
+    height_ratio: Optional[float] = None    # height / settled column height, if known
+
+
+def classify_regime(f: ShapeFeatures, c: HeapCriteria = HeapCriteria()) -> tuple:
+    """(regime, reason) of a shape: PILE with reason "", or another regime and why.
+
+    A shape without a flank (walls or a step) or with a flat top is a column if it kept its
+    settled height, a layer if it is low and wide, else a slumped column (partial). Without the
+    settled height, only walls make a column: a flat top with sloping flanks may be a standing
+    column or a slumped one, and is reported as partial."""
+    if f.n_beads < c.min_beads:
+        return LAYER, f"too few beads for a heap ({f.n_beads} < {c.min_beads})"
+    if f.height_diameters < c.min_height_diameters:
+        return LAYER, (f"flat layer: {f.height_diameters:.1f} bead diameters high, below "
+                       f"{c.min_height_diameters:g}")
+    if f.n_sectors_fitted < math.ceil(f.n_sectors / 2):
+        flank, edge = False, (f"no flank: only {f.n_sectors_fitted} of {f.n_sectors} sectors "
+                              f"have a falling flank of at least {c.min_flank_bins} bins")
+    elif f.flank_slope_deg > c.max_angle_deg:
+        flank, edge = False, (f"walls: the flank is {f.flank_slope_deg:.0f} deg steep, above "
+                              f"{c.max_angle_deg:g}")
+    else:
+        flank, edge = True, ""
+    flat_top = f.plateau_ratio is not None and f.plateau_ratio >= c.min_flat_top_plateau
+    if flat_top:
+        top = (f"its flat top spans {f.plateau_ratio:.2f} of its footprint radius (at least "
+               f"{c.min_flat_top_plateau:g})")
+        edge = f"{edge}; {top}" if edge else top
+    if not flank or flat_top:
+        kept = None if f.height_ratio is None else f.height_ratio >= c.min_standing_height_ratio
+        slender = f.slenderness is not None and f.slenderness >= c.min_column_slenderness
+        if f.height_ratio is not None:
+            edge += (f"; it stands {f.height_ratio:.2f} of its settled height high ("
+                     f"{'at least' if kept else 'below'} {c.min_standing_height_ratio:g})")
+        if kept or (kept is None and not flank and slender):
+            return COLUMN, f"standing column: {edge}"
+        if slender:
+            return PARTIAL, f"slumped column: {edge}"
+        high = "" if f.slenderness is None else f" {f.slenderness:.2f} of"
+        return LAYER, (f"flat layer: {edge}; it is{high} its footprint radius high (below "
+                       f"{c.min_column_slenderness:g})")
+    if f.plateau_ratio is not None and f.plateau_ratio > c.max_pile_plateau:
+        return PARTIAL, (f"slumped column or frustum: its flat top spans {f.plateau_ratio:.2f} of "
+                         f"its footprint radius (above {c.max_pile_plateau:g})")
+    return PILE, ""
 
 
 @dataclass
 class HeapMeasurement:
-    status: str                             # HEAP or NO_HEAP
-    reason: str                             # why there is no heap ("" for a heap)
-    angle_deg: Optional[float]
-    angle_std_deg: Optional[float]
+    regime: str                             # one of REGIMES
+    reason: str                             # why it is not a pile ("" for a pile)
+    flank_slope_deg: Optional[float]        # mean over the fitted sectors, if enough fitted
+    flank_slope_std_deg: Optional[float]
     height_m: float
     base_radius_m: Optional[float]
     n_beads: int
     centre: tuple                           # (x, y) of the heap axis, m
     base_z: float                           # m
     diameter: float                         # m, the median bead diameter
-    plateau_ratio: Optional[float]
+    features: ShapeFeatures
+    settled_height_m: Optional[float]       # the settled column's height, if known
     sectors: pd.DataFrame = field(repr=False)   # one row per sector: its fit
     profile: pd.DataFrame = field(repr=False)   # one row per (sector, radial bin)
 
+    @property
+    def angle_deg(self) -> Optional[float]:
+        """The angle of repose: the flank slope of a pile, None for any other regime."""
+        return self.flank_slope_deg if self.regime == PILE else None
+
+    @property
+    def angle_std_deg(self) -> Optional[float]:
+        return self.flank_slope_std_deg if self.regime == PILE else None
+
     def to_dict(self) -> dict:
-        """The JSON-ready summary: numbers in SI units and degrees; None where there is no heap."""
-        fitted = self.sectors["angle_deg"].notna()
+        """The JSON-ready summary: numbers in SI units and degrees; None where not measured."""
+        f = self.features
+        note = None
+        if self.regime != PILE and self.flank_slope_deg is not None:
+            note = f"the flank slope of a {self.regime} is not an angle of repose"
         return {
-            "status": self.status,
-            "reason": self.reason,
+            "regime": self.regime,
+            "regime_reason": self.reason,
             "angle_of_repose_deg": self.angle_deg,
             "angle_std_deg": self.angle_std_deg,
+            "flank_slope_deg": self.flank_slope_deg,
+            "flank_slope_std_deg": self.flank_slope_std_deg,
+            "flank_slope_note": note,
             "height_m": self.height_m,
             "base_radius_m": self.base_radius_m,
             "n_beads": self.n_beads,
-            "n_sectors": int(len(self.sectors)),
-            "n_sectors_fitted": int(fitted.sum()),
+            "n_sectors": f.n_sectors,
+            "n_sectors_fitted": f.n_sectors_fitted,
             "sector_angles_deg": [None if np.isnan(a) else float(a)
                                   for a in self.sectors["angle_deg"]],
             "centre_m": [float(c) for c in self.centre],
             "base_z_m": self.base_z,
             "bead_diameter_m": self.diameter,
-            "plateau_ratio": self.plateau_ratio,
+            "plateau_ratio": f.plateau_ratio,
+            "slenderness": f.slenderness,
+            "height_ratio": f.height_ratio,
+            "settled_height_m": self.settled_height_m,
         }
 
 
@@ -172,16 +257,19 @@ def fit_flank(sector_profile, height, cap_fraction=0.8, toe_fraction=0.2, toe_he
 
 
 def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
-                 default_radius=1e-3) -> HeapMeasurement:
+                 default_radius=1e-3, settled_height=None) -> HeapMeasurement:
     """Measure the heap in `frame` (columns x, y, z and optionally radius, in m).
 
     `centre` is the (x, y) of the heap axis (default: heap_centre), `base_z` the floor height
-    (default: the lowest bead bottom).
+    (default: the lowest bead bottom), `settled_height` the height (m) of the column the heap
+    came from, if known: it gives the height ratio.
     """
     radius = _bead_radius(frame, default_radius)
     n_beads = len(frame)
     if n_beads == 0:
         raise ValueError("measure_heap: the snapshot holds no beads")
+    if settled_height is not None and not settled_height > 0:
+        raise ValueError(f"measure_heap: the settled height must be positive, got {settled_height}")
     diameter = float(2 * np.median(radius))
     if base_z is None:
         base_z = float((frame["z"].to_numpy(float) - radius).min())
@@ -210,30 +298,19 @@ def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
         "n_points", "r_min_m", "r_max_m", "cap_radius_m", "footprint_m"])
 
     footprint = sectors["footprint_m"].mean()
-    plateau_ratio = float(sectors["cap_radius_m"].mean() / footprint) if footprint > 0 else None
     fitted = sectors["angle_deg"].dropna()
-
-    def result(status, reason, angle=None, std=None, base_radius=None):
-        return HeapMeasurement(status, reason, angle, std, height, base_radius, n_beads,
-                               tuple(centre), base_z, diameter, plateau_ratio, sectors, profile)
-
-    c = criteria
-    if n_beads < c.min_beads:
-        return result(NO_HEAP, f"too few beads ({n_beads} < {c.min_beads})")
-    if height < c.min_height_diameters * diameter:
-        return result(NO_HEAP, f"flat layer: the pile is {height / diameter:.1f} bead diameters "
-                               f"high, below {c.min_height_diameters:g}")
-    if plateau_ratio is not None and plateau_ratio > c.max_plateau_ratio:
-        kind = "standing column" if height > footprint else "flat layer"
-        return result(NO_HEAP, f"{kind}: its flat top spans {plateau_ratio:.2f} of its footprint "
-                               f"radius (above {c.max_plateau_ratio:g})")
-    if len(fitted) < math.ceil(c.n_sectors / 2):
-        return result(NO_HEAP, f"no flank: only {len(fitted)} of {c.n_sectors} sectors have a "
-                               f"falling flank of at least {c.min_flank_bins} bins")
-    angle = float(fitted.mean())
-    std = float(fitted.std(ddof=1)) if len(fitted) > 1 else 0.0
-    if angle > c.max_angle_deg:
-        return result(NO_HEAP, f"standing column: the flank is {angle:.0f} deg steep, above "
-                               f"{c.max_angle_deg:g}")
-    base_radius = float(sectors.loc[fitted.index, "base_radius_m"].mean())
-    return result(HEAP, "", angle, std, base_radius)
+    # The flank slope and base radius once at least half of the sectors have a flank.
+    measurable = len(fitted) >= math.ceil(criteria.n_sectors / 2)
+    slope = float(fitted.mean()) if measurable else None
+    slope_std = (float(fitted.std(ddof=1)) if len(fitted) > 1 else 0.0) if measurable else None
+    base_radius = float(sectors.loc[fitted.index, "base_radius_m"].mean()) if measurable else None
+    features = ShapeFeatures(
+        n_beads=n_beads, height_diameters=height / diameter,
+        plateau_ratio=float(sectors["cap_radius_m"].mean() / footprint) if footprint > 0 else None,
+        slenderness=float(height / footprint) if footprint > 0 else None,
+        n_sectors=criteria.n_sectors, n_sectors_fitted=int(len(fitted)), flank_slope_deg=slope,
+        height_ratio=None if settled_height is None else height / settled_height)
+    regime, reason = classify_regime(features, criteria)
+    return HeapMeasurement(regime, reason, slope, slope_std, height, base_radius, n_beads,
+                           tuple(centre), base_z, diameter, features, settled_height, sectors,
+                           profile)

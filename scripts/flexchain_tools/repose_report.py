@@ -9,11 +9,12 @@ from flexchain_tools.repose import HeapCriteria, measure_heap
 
 
 def analyse_dump(dump, out_dir=None, step=None, types=None, min_z=None, centre=None,
-                 base_z=None, criteria=HeapCriteria()) -> dict:
-    """The angle-of-repose result of one snapshot (the last by default) of a text dump.
+                 base_z=None, criteria=HeapCriteria(), settled_height=None) -> dict:
+    """The regime and angle-of-repose result of one snapshot (the last by default) of a dump.
 
     types keeps only those atom types; min_z keeps only beads whose centre is above it (e.g. the
-    beads on a pour's disk, not those that fell off it). Writes the report files into out_dir
+    beads on a pour's disk, not those that fell off it); settled_height (m), the height of the
+    column the heap came from, gives the height ratio. Writes the report files into out_dir
     (default: the dump's folder), each complete or not at all."""
     dump = Path(dump)
     snapshot = read_snapshot(dump, step)
@@ -29,7 +30,8 @@ def analyse_dump(dump, out_dir=None, step=None, types=None, min_z=None, centre=N
         selection.append(f"above z = {min_z} m")
     if frame.empty:
         raise UserError(f"{dump}: step {snapshot.step} holds no beads {' '.join(selection)}")
-    measurement = measure_heap(frame, centre=centre, base_z=base_z, criteria=criteria)
+    measurement = measure_heap(frame, centre=centre, base_z=base_z, criteria=criteria,
+                               settled_height=settled_height)
     out_dir = Path(out_dir) if out_dir else dump.resolve().parent
     result = {"dump": str(dump), "step": snapshot.step, **measurement.to_dict()}
     with atomic_path(out_dir / "profile.csv") as temporary:

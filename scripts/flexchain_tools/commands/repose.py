@@ -8,12 +8,14 @@ from flexchain_tools.repose import HeapCriteria
 from flexchain_tools.repose_report import analyse_dump
 
 DESCRIPTION = """\
-Measure the angle of repose of the heap in one snapshot of a LIGGGHTS text dump (dump custom
-with at least id x y z; radius and mol are used when present). The free surface is found in
-azimuthal sectors around the heap axis, a line is fitted to each sector's flank between the top
-cap and the toe, and the angle is the mean +- standard deviation over the sectors (see
-docs/repose.md). Prints JSON on stdout: status ("heap" or "no heap", with the reason),
-angle_of_repose_deg, angle_std_deg (null for no heap), height_m, base_radius_m, n_beads, ...
+Measure the heap in one snapshot of a LIGGGHTS text dump (dump custom with at least id x y z;
+radius and mol are used when present). The free surface is found in azimuthal sectors around
+the heap axis, a line is fitted to each sector's flank between the top cap and the toe, and the
+flank slope is the mean +- standard deviation over the sectors. The shape's regime is pile,
+partial (a slumped column or frustum), column (standing) or layer; only a pile's flank slope is
+an angle of repose (see docs/repose.md). Prints JSON on stdout: regime, regime_reason,
+angle_of_repose_deg and angle_std_deg (null unless a pile), flank_slope_deg, plateau_ratio,
+height_ratio (with --settled-height), height_m, base_radius_m, n_beads, ...
 Writes profile.csv (the surface per sector and radial bin), heap.png (side view coloured by chain,
 with the fitted flanks) and repose.json into the dump's folder, or into --out.
 """
@@ -37,6 +39,10 @@ def register(subparsers):
     parser.add_argument("--types", type=int, nargs="+", metavar="T",
                         help="atom types that make up the heap (default: all), e.g. to leave "
                              "out a fixed base layer")
+    parser.add_argument("--settled-height", type=float, metavar="H",
+                        help="height (m) of the settled column the heap came from; gives the "
+                             "height ratio, which tells a standing column from a slumped one "
+                             "(default: unknown, the regime follows from the shape alone)")
     parser.add_argument("--sectors", type=int, default=defaults.n_sectors,
                         help="number of azimuthal sectors (default %(default)s)")
     parser.add_argument("--cap-fraction", type=float, default=defaults.cap_fraction,
@@ -54,9 +60,13 @@ def run(args, extra):
     if not 0 <= args.toe_fraction < args.cap_fraction <= 1:
         raise UserError(f"need 0 <= --toe-fraction < --cap-fraction <= 1, got "
                         f"{args.toe_fraction} and {args.cap_fraction}")
+    if args.settled_height is not None and not args.settled_height > 0:
+        raise UserError(f"--settled-height must be a positive height in m, got "
+                        f"{args.settled_height}")
     criteria = HeapCriteria(n_sectors=args.sectors, cap_fraction=args.cap_fraction,
                             toe_fraction=args.toe_fraction)
     result = analyse_dump(args.dump, args.out, step=args.step, types=args.types,
-                          centre=args.centre, base_z=args.base_z, criteria=criteria)
+                          centre=args.centre, base_z=args.base_z, criteria=criteria,
+                          settled_height=args.settled_height)
     print(json.dumps(result, indent=2))
     return 0
