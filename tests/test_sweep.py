@@ -1,46 +1,167 @@
-"""`scripts/flexchain sweep`: complete cases are skipped, results.csv and repose_vs_M.png collected.
+"""`scripts/flexchain sweep`: the grid, the replicas, results.csv and its plots, skipping complete
+replicas and continuing a study from its results.csv alone.
 
-The cases here are complete folders made by the test (summary.json present), so no LIGGGHTS run
-is needed; test_heap.py runs a real case end to end."""
+The heaps here are made by study_fakes.FakeHeaps (summary.json as a complete run writes it), so
+no LIGGGHTS run is needed; test_heap.py runs a real case end to end."""
 import json
-import os
-import subprocess
-import sys
+import re
+import shutil
 
+import numpy as np
 import pandas as pd
+import pytest
 
-from flexchain_tools.heap import PRESETS, HeapCase
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools import replicas
+from flexchain_tools.cli import main
+from flexchain_tools.heap import make_case
 from flexchain_tools.sweep import case_dir
+from study_fakes import FakeHeaps
 
-ANGLES = {(1, 0.3): 25.0, (12, 0.3): 41.0, (1, 0.5): 31.0, (12, 0.5): 48.5}
-
-
-def complete_case(out, chain_length, mu, angle):
-    case = HeapCase("lift", chain_length, mu, PRESETS["quick"])
-    folder = case_dir(out, case)
-    folder.mkdir(parents=True)
-    outputs = {"status": "heap", "angle_of_repose_deg": angle, "angle_std_deg": 2.0,
-               "height_m": 0.02, "base_radius_m": 0.03, "n_beads": 720}
-    (folder / "summary.json").write_text(json.dumps({"status": "complete", "outputs": outputs}))
-    return folder
+ANGLES = {1: 25.0, 12: 41.0}
 
 
-def test_sweep_skips_complete_cases_and_collects_them(tmp_path):
+def response(case):
+    """Piles whose angle depends on M, mu and the seed; M = 24 stands as a column."""
+    if case.chain_length == 24:
+        return {"regime": "column", "height_ratio": 1.02}
+    return {"regime": "pile", "angle": ANGLES[case.chain_length] + 10 * case.mu + case.seed}
+
+
+@pytest.fixture
+def fake(monkeypatch):
+    heaps = FakeHeaps(response)
+    monkeypatch.setattr(replicas, "run_heap", heaps)
+    return heaps
+
+
+def sweep(out, *options):
+    return main(["sweep", "--preset", "quick", "--out", str(out), *map(str, options)])
+
+
+def test_sweep_runs_the_grid_with_replicas_and_collects_them(tmp_path, fake, capsys):
     out = tmp_path / "sweep"
-    for (m, mu), angle in ANGLES.items():
-        complete_case(out, m, mu, angle)
-    result = subprocess.run(
-        [sys.executable, "-m", "flexchain_tools", "sweep", "--preset", "quick",
-         "--chain-length", "1", "12", "--mu", "0.3", "0.5", "--out", str(out)],
-        cwd=REPO_ROOT, capture_output=True, text=True, timeout=120,
-        env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
-    assert result.returncode == 0, result.stderr
-    assert result.stderr.count("is complete, skipped") == 4
+    assert sweep(out, "--chain-length", 1, 12, 24, "--mu", 0.3, 0.5) == 0
+    assert len(fake.calls) == 3 * 2 * 3                          # default: 3 replicas
     results = pd.read_csv(out / "results.csv")
-    assert len(results) == 4
-    for (m, mu), angle in ANGLES.items():
-        row = results[(results["chain_length"] == m) & (results["mu"] == mu)]
-        assert row["angle_of_repose_deg"].item() == angle
+    assert (results["row"] == "replica").sum() == 18 and (results["row"] == "aggregate").sum() == 6
+    for m in (1, 12):
+        for mu in (0.3, 0.5):
+            rows = results[(results["chain_length"] == m) & (results["mu"] == mu)]
+            angles = np.array([ANGLES[m] + 10 * mu + seed for seed in (1, 2, 3)])
+            replica_rows = rows[rows["row"] == "replica"].sort_values("seed")
+            assert replica_rows["angle_of_repose_deg"].tolist() == pytest.approx(angles.tolist())
+            assert replica_rows["sector_std_deg"].tolist() == [2.0, 2.0, 2.0]
+            total = rows[rows["row"] == "aggregate"].iloc[0]
+            assert total["regime"] == "pile" and total["n_piles"] == 3
+            assert total["angle_of_repose_deg"] == pytest.approx(angles.mean())
+            assert total["angle_std_deg"] == pytest.approx(angles.std(ddof=1))
+            assert total["angle_sem_deg"] == pytest.approx(angles.std(ddof=1) / np.sqrt(3))
+    columns = results[(results["chain_length"] == 24) & (results["row"] == "aggregate")]
+    assert (columns["regime"] == "column").all() and columns["angle_of_repose_deg"].isna().all()
     png = (out / "repose_vs_M.png").read_bytes()
     assert png.startswith(b"\x89PNG") and len(png) > 5000
+    assert (out / "repose_vs_mu.png").is_file()
+    assert (out / "command.txt").read_text() == (
+        f"scripts/flexchain sweep --preset quick --out {out} --chain-length 1 12 24 "
+        "--mu 0.3 0.5\n")
+    assert "lift-M12-mu0.5-quick" in {p.name for p in out.iterdir()}
+
+
+def test_a_resumed_sweep_skips_complete_replicas(tmp_path, fake, capsys):
+    out = tmp_path / "sweep"
+    assert sweep(out, "--chain-length", 1, "--replicas", 2) == 0
+    before = pd.read_csv(out / "results.csv")
+    capsys.readouterr()
+    fake.calls.clear()
+    assert sweep(out, "--chain-length", 1, "--replicas", 3) == 0
+    assert capsys.readouterr().err.count("is complete, skipped") == 2
+    assert [call[0].seed for call in fake.calls if not (call[1] / "summary.json").exists()
+            or call[0].seed == 3] == [3]
+    after = pd.read_csv(out / "results.csv")
+    assert len(after) == len(before) + 1 and after["n_replicas"].max() == 3
+    assert (out / "command.txt").read_text().count("scripts/flexchain sweep") == 2
+
+
+def test_a_study_continues_from_its_results_csv_without_its_run_folders(tmp_path, fake,
+                                                                        capsys):
+    out = tmp_path / "study"
+    assert sweep(out, "--chain-length", 1, 12, "--replicas", 2) == 0
+    # Only the raw results are kept (as in docs/validation): the run folders are gone.
+    for folder in [p for p in out.iterdir() if p.is_dir()]:
+        shutil.rmtree(folder)
+    first = pd.read_csv(out / "results.csv")
+    fake.calls.clear()
+    capsys.readouterr()
+    assert sweep(out, "--chain-length", 1, 12, 24, "--replicas", 2) == 0
+    assert {c.chain_length for c, _, _ in fake.calls} == {24}       # only the new case runs
+    assert capsys.readouterr().err.count("is complete in the study's results") == 4
+    again = pd.read_csv(out / "results.csv")
+    old = again[again["chain_length"] < 24].reset_index(drop=True)
+    pd.testing.assert_frame_equal(old[first.columns].drop(columns="run_dir"),
+                                  first.drop(columns="run_dir"), check_dtype=False)
+
+
+def test_a_sweep_with_fewer_cases_keeps_the_others_in_results_csv(tmp_path, fake):
+    out = tmp_path / "sweep"
+    assert sweep(out, "--chain-length", 1, 12, "--replicas", 1) == 0
+    assert sweep(out, "--chain-length", 12, "--replicas", 2) == 0
+    results = pd.read_csv(out / "results.csv")
+    aggregates = results[results["row"] == "aggregate"].set_index("chain_length")
+    assert aggregates.loc[1, "n_replicas"] == 1 and aggregates.loc[12, "n_replicas"] == 2
+
+
+def test_the_grid_is_the_product_of_every_list(tmp_path, fake):
+    out = tmp_path / "grid"
+    assert sweep(out, "--chain-length", 12, "--beads", 720, 1440, "--lift-speed", 0.1, 0.2,
+                 "--kn", 1e5, "--aspect-ratio", 2, 3, "--replicas", 1) == 0
+    cases = {(c.n_beads, c.preset.lift_speed, c.aspect_ratio) for c, _, _ in fake.calls}
+    assert len(cases) == 8 == len(fake.calls)
+    results = pd.read_csv(out / "results.csv")
+    assert sorted(results["n_beads"].unique()) == [720, 1440]
+    for name in ("repose_vs_M.png", "repose_vs_n_beads.png", "repose_vs_lift_speed.png",
+                 "repose_vs_aspect_ratio.png"):
+        assert (out / name).is_file(), name
+    names = {p.name for p in out.iterdir() if p.is_dir()}
+    assert "lift-M12-mu0.3-quick-N1440-v0.2-ar2" in names and len(names) == 8
+
+
+def test_each_case_has_its_own_folder_name():
+    base = make_case("lift", 12, 0.3, "default")
+    assert case_dir("s", base).name == "lift-M12-mu0.3-default"
+    changed = [make_case("lift", 12, 0.3, "default", beads=4800),
+               make_case("lift", 12, 0.3, "default", lift_speed=0.016),
+               make_case("lift", 12, 0.3, "default", kn=1e6),
+               make_case("lift", 12, 0.3, "default", aspect_ratio=5),
+               make_case("lift", 12, 0.3, "default", seed=2),
+               make_case("lift", 12, 0.3, "quick"), make_case("lift", 12, 0.5, "default"),
+               make_case("pour", 12, 0.3, "default")]
+    names = [case_dir("s", c).name for c in [base, *changed]]
+    assert len(set(names)) == len(names)
+    assert names[1:5] == ["lift-M12-mu0.3-default-N4800", "lift-M12-mu0.3-default-v0.016",
+                          "lift-M12-mu0.3-default-kn1e+06", "lift-M12-mu0.3-default-ar5"]
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--replicas", 0], "--replicas must be an integer >= 1, got 0"),
+    (["--chain-length", 12, 12], "the grid holds the same case twice"),
+    (["--mu", 0.3, 11], r"--mu must lie in \[0, 10\], got 11.0"),
+    (["--aspect-ratio", 0], "--aspect-ratio H/D must be a positive number, got 0.0"),
+    (["--beads", 720, "--aspect-ratio", 40],
+     r"--aspect-ratio 40 with 720 beads of M = 12 needs a tube \d\.\d\d mm wide, narrower "
+     r"than 5 bead diameters \(10 mm\)"),
+])
+def test_bad_sweep_options_are_clear_errors(tmp_path, fake, capsys, options, message):
+    assert sweep(tmp_path / "s", *options) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("flexchain sweep: error: ") and re.search(message, error)
+    assert error.count("\n") == 1
+    assert fake.calls == [] and not (tmp_path / "s").exists()
+
+
+def test_the_replica_set_summary_is_json(tmp_path, fake):
+    out = tmp_path / "sweep"
+    assert sweep(out, "--chain-length", 12, "--replicas", 2) == 0
+    folder = case_dir(out, make_case("lift", 12, 0.3, "quick"))
+    summary = json.loads((folder / "summary.json").read_text())
+    assert [r["seed"] for r in summary["replicas"]] == [1, 2]
+    assert summary["aggregate"]["n_piles"] == 2

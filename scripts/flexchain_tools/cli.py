@@ -6,7 +6,8 @@ import sys
 from flexchain_tools.errors import UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
-COMMAND_MODULES = ["heap", "sweep", "bench", "build_chains", "repose", "test"]
+COMMAND_MODULES = ["heap", "sweep", "bench",
+                   "build_chains", "repose", "test"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,7 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args, extra = parser.parse_known_args(argv)
+    args.argv = argv       # the command line as given, for the studies' command.txt
     if extra and not getattr(args, "accepts_extra", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:

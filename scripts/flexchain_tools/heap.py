@@ -17,6 +17,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
@@ -34,12 +35,46 @@ DENSITY = 7850.0        # steel (kg/m^3)
 BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it reaches ~0.12)
 
 
+# PROVISIONAL: the settled column's aspect ratio H/D by chain length M, (M, H/D) pairs, for
+# every preset. They must lie above the column-to-pile transition that `scripts/flexchain
+# transition` measures (docs/validation.md); these first values only follow the two facts known
+# so far: at M = 12, H/D 1.0 slumps (plateau 0.52) and H/D 8.7 collapses, and at M = 24 H/D 1.0
+# stands. Replace them with the measured values.
+PROVISIONAL_ASPECT_RATIOS = ((1, 1.0), (4, 1.5), (12, 3.0), (24, 4.0))
+
+# The settled packing fraction by chain length, (M, phi) pairs: N V_bead / (pi R^2 H) of columns
+# settled in the lift's tube, with H = 2 <z> (the deck prints both after the settle). Measured
+# on 2,400 beads in a 15 mm tube (docs/heaps.md, "Aspect ratio"); the tube radius for an aspect
+# ratio follows from it, and every run reports the H/D it really reached.
+SETTLED_PACKING = ((1, 0.47), (12, 0.47), (24, 0.47))
+
+# The narrowest tube, in bead diameters: a column fewer beads across has the packing of its wall,
+# not of the material, and a chain needs about 4 d to turn back inside it (its tightest U-turn is
+# half its smallest loop, 5.85 mm between centres, plus a bead).
+MIN_TUBE_DIAMETERS = 5.0
+
+
+def by_chain_length(table, chain_length) -> float:
+    """The value of a ((M, value), ...) table at `chain_length`: linear between the listed chain
+    lengths, the end values beyond them."""
+    lengths, values = zip(*table)
+    return float(np.interp(chain_length, lengths, values))
+
+
+def tube_radius(n_beads: int, aspect_ratio: float, packing: float) -> float:
+    """The radius R (m) of the tube in which n_beads beads settle at volume fraction `packing`
+    into a column of aspect ratio H/D = aspect_ratio: N V_bead / packing = pi R^2 H, H = 2 R H/D."""
+    volume = n_beads * math.pi * DIAMETER**3 / 6
+    return (volume / (2 * math.pi * packing * aspect_ratio)) ** (1 / 3)
+
+
 @dataclass(frozen=True)
 class Preset:
     """The size and numerics of a case. Costs scale with beads x steps (see docs/heaps.md)."""
     name: str
     n_beads: int
-    container_radius: float   # lift: the tube; pour: the hopper (m)
+    aspect_ratios: tuple      # lift: the settled column's H/D by chain length, ((M, H/D), ...)
+    hopper_radius: float      # pour: the hopper (m)
     kn: float                 # contact stiffness k_n = k_s, also the link's k_nt2 and k_c (N/m)
     dt: float                 # (s)
     lift_speed: float         # (m/s)
@@ -47,22 +82,28 @@ class Preset:
     max_rest_time: float      # (s) heap at rest after the lift; pour: the whole pour
     dump_time: float          # (s) between dumps and periodic restarts
 
+    def aspect_ratio(self, chain_length: int) -> float:
+        return by_chain_length(self.aspect_ratios, chain_length)
+
 
 PRESETS = {
-    "quick": Preset("quick", n_beads=720, container_radius=0.009, kn=1e5, dt=2.5e-6,
-                    lift_speed=0.15, max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
-    "default": Preset("default", n_beads=2400, container_radius=0.015, kn=1e5, dt=2.5e-6,
-                      lift_speed=0.05, max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
-    "paper": Preset("paper", n_beads=40000, container_radius=0.04, kn=1e6, dt=8e-7,
-                    lift_speed=0.02, max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
+    "quick": Preset("quick", n_beads=720, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
+                    hopper_radius=0.009, kn=1e5, dt=2.5e-6, lift_speed=0.15,
+                    max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
+    "default": Preset("default", n_beads=2400, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
+                      hopper_radius=0.015, kn=1e5, dt=2.5e-6, lift_speed=0.05,
+                      max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
+    "paper": Preset("paper", n_beads=40000, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
+                    hopper_radius=0.04, kn=1e6, dt=8e-7, lift_speed=0.02,
+                    max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
 }
 
 
 def with_stiffness(preset: Preset, kn: float) -> Preset:
     """The preset at another contact stiffness k_n = k_s (also the links' k_nt2 and k_c), with
     the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead."""
-    if not kn > 0:
-        raise UserError(f"--kn must be positive (N/m), got {kn}")
+    if not (kn > 0 and math.isfinite(kn)):
+        raise UserError(f"--kn must be a positive stiffness (N/m), got {kn}")
     mass = DENSITY * math.pi * DIAMETER**3 / 6
     dt = float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
     return replace(preset, kn=kn, dt=dt)
@@ -75,6 +116,7 @@ class HeapCase:
     mu: float
     preset: Preset
     seed: int = 1
+    aspect_ratio: Optional[float] = None   # lift: the settled column's H/D; pour: None
 
     def validate(self):
         if self.protocol not in PROTOCOLS:
@@ -84,13 +126,87 @@ class HeapCase:
             raise UserError(f"--chain-length M must be an integer >= 1, got {self.chain_length}")
         if not 0 <= self.mu <= 10:
             raise UserError(f"--mu must lie in [0, 10], got {self.mu}")
+        if not (isinstance(self.preset.n_beads, int) and self.preset.n_beads >= 1):
+            raise UserError(f"--beads must be an integer >= 1, got {self.preset.n_beads}")
         if self.preset.n_beads < self.chain_length:
-            raise UserError(f"the {self.preset.name} preset has {self.preset.n_beads} beads, "
-                            f"fewer than one chain of {self.chain_length}")
+            raise UserError(f"the case has {self.preset.n_beads} beads, fewer than one chain of "
+                            f"{self.chain_length}")
+        if not 0 < self.preset.lift_speed <= 10:
+            raise UserError(f"--lift-speed must lie in (0, 10] m/s, got {self.preset.lift_speed}")
+        if self.protocol == "pour":
+            if self.aspect_ratio is not None:
+                raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
+                                "the pour has none")
+            return
+        if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
+            raise UserError(f"--aspect-ratio H/D must be a positive number, got "
+                            f"{self.aspect_ratio}")
+        radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * DIAMETER / 2
+        if radius < narrowest:
+            largest = self.aspect_ratio * (radius / narrowest) ** 3
+            raise UserError(
+                f"--aspect-ratio {self.aspect_ratio:g} with {self.n_beads} beads of M = "
+                f"{self.chain_length} needs a tube {2e3 * radius:.2f} mm wide, narrower than "
+                f"{MIN_TUBE_DIAMETERS:g} bead diameters ({2e3 * narrowest:g} mm): the packing "
+                f"would be the wall's and chains could not turn back in it; for these beads "
+                f"H/D must be at most {largest:.3g} (or use more --beads)")
 
     @property
     def n_chains(self) -> int:
         return self.preset.n_beads // self.chain_length
+
+    @property
+    def n_beads(self) -> int:
+        return self.n_chains * self.chain_length
+
+
+def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
+              kn=None, aspect_ratio=None) -> HeapCase:
+    """The case of a preset with the given overrides (None: the preset's); for the lift, the
+    aspect ratio defaults to the preset's for this chain length. Validated."""
+    p = PRESETS[preset]
+    if kn is not None:
+        p = with_stiffness(p, kn)
+    if beads is not None:
+        p = replace(p, n_beads=beads)
+    if lift_speed is not None:
+        p = replace(p, lift_speed=lift_speed)
+    if aspect_ratio is None and protocol == "lift":
+        aspect_ratio = p.aspect_ratio(chain_length)
+    case = HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio)
+    case.validate()
+    return case
+
+
+def case_name(case: HeapCase, replicas: int = 1) -> str:
+    """A folder name that tells the case from every other: protocol, M, mu, preset, and each
+    value that differs from the preset's (beads, lift speed, stiffness, aspect ratio), the seed
+    unless it is 1, and the number of replicas unless it is 1."""
+    base = PRESETS[case.preset.name]
+    name = f"{case.protocol}-M{case.chain_length}-mu{case.mu:g}-{case.preset.name}"
+    if case.preset.n_beads != base.n_beads:
+        name += f"-N{case.preset.n_beads}"
+    if case.protocol == "lift":
+        if case.preset.lift_speed != base.lift_speed:
+            name += f"-v{case.preset.lift_speed:g}"
+        if case.aspect_ratio != base.aspect_ratio(case.chain_length):
+            name += f"-ar{case.aspect_ratio:g}"
+    if case.preset.kn != base.kn:
+        name += f"-kn{case.preset.kn:g}"
+    if case.seed != 1:
+        name += f"-seed{case.seed}"
+    if replicas != 1:
+        name += f"-x{replicas}"
+    return name
+
+
+def container_radius(case: HeapCase) -> float:
+    """The lift's tube, from the aspect ratio and the settled packing of the case's chains; the
+    pour's hopper, from the preset."""
+    if case.protocol == "pour":
+        return case.preset.hopper_radius
+    return tube_radius(case.n_beads, case.aspect_ratio,
+                       by_chain_length(SETTLED_PACKING, case.chain_length))
 
 
 # --- preparation ------------------------------------------------------------------------------
@@ -98,12 +214,18 @@ class HeapCase:
 def prepare(case: HeapCase, run_dir: Path) -> dict:
     """Build the chains, write chains.data and the wall meshes; return the deck's variables."""
     p = case.preset
-    radius = p.container_radius
+    radius = container_radius(case)
     volume = case.n_chains * case.chain_length * math.pi * DIAMETER**3 / 6
     build_height = 1.5 * volume / (BUILD_PACKING * math.pi * radius**2) + 4 * DIAMETER
-    chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
-                          diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
-                          seed=case.seed)
+    try:
+        chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
+                              diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
+                              seed=case.seed)
+    except UserError as error:
+        if case.protocol == "lift":
+            raise UserError(f"--aspect-ratio {case.aspect_ratio:g} (a tube of radius "
+                            f"{1e3 * radius:.2f} mm): {error}") from None
+        raise
     tube_height = chains.fill_height + DIAMETER
     # The material settles to a bulk volume fraction of about 0.5. As a cone with a 15-degree
     # flank (flatter than any heap here) it would reach r15; the domain leaves room beyond it.
@@ -123,6 +245,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         # 2 d0 above the material, which sinks relative to the rising tube.
         ring_height = float(np.diff(np.unique(tube[..., 2])).max())
         variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
+                         target_aspect_ratio=case.aspect_ratio,
                          tube_reach=ring_height + 2 * DIAMETER,
                          lift_speed=p.lift_speed,
                          max_settle_time=p.max_settle_time, max_rest_time=p.max_rest_time)
@@ -256,6 +379,27 @@ def _next_log_name(run_dir: Path) -> str:
     return f"log.resume{k}.liggghts"
 
 
+def case_record(case: HeapCase) -> dict:
+    """The case as JSON stores it (tuples become lists), to compare with a stored one."""
+    return json.loads(json.dumps(asdict(case)))
+
+
+SETTLED_LINE = re.compile(r"^flexchain: settled column height (\S+) m, aspect ratio H/D (\S+)",
+                          re.MULTILINE)
+
+
+def settled_column(run_dir: Path) -> Optional[dict]:
+    """The settled column that the lift deck printed (the newest log that has it), with its
+    packing fraction; None if no log has it (the pour, or a run that never finished a settle)."""
+    logs = sorted(run_dir.glob("log.*liggghts"), key=lambda f: f.stat().st_mtime, reverse=True)
+    for log in logs:
+        found = SETTLED_LINE.findall(log.read_text(errors="replace"))
+        if found:
+            height, aspect_ratio = map(float, found[-1])
+            return {"settled_height_m": height, "settled_aspect_ratio": aspect_ratio}
+    return None
+
+
 def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     """Make `out_dir` with the built chains, the meshes, case.json and deck.vars (the deck's
     -var options, for running the deck by hand or from a batch script)."""
@@ -270,17 +414,21 @@ def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     prepared = prepare(case, out_dir)
     prepared["build_chains_s"] = round(time.monotonic() - t0, 2)
     write_text_atomic(out_dir / "case.json",
-                      json.dumps({"case": asdict(case), "prepared": prepared}, indent=2))
+                      json.dumps({"case": case_record(case), "prepared": prepared}, indent=2))
     options = " ".join(f"-var {name} {value}" for name, value in prepared["variables"].items())
     write_text_atomic(out_dir / "deck.vars", options + "\n")
     return prepared
 
 
+def _check_same_case(stored: dict, case: HeapCase, out_dir: Path):
+    if {k: stored.get(k) for k in case_record(case)} != case_record(case):
+        raise UserError(f"{out_dir} holds another case ({stored}): resume it with the same "
+                        "options, or choose another --out")
+
+
 def _resume_attempts(case: HeapCase, out_dir: Path):
     stored = json.loads((out_dir / "case.json").read_text())
-    if stored["case"] != asdict(case):
-        raise UserError(f"{out_dir} holds another case ({stored['case']}): resume it with the "
-                        "same options, or choose another --out")
+    _check_same_case(stored["case"], case, out_dir)
     attempts = [({"from_restart": 1, "restart_in": f"restart/{f.name}", "start_phase": phase},
                  _next_log_name(out_dir)) for phase, f in resume_points(out_dir, case.protocol)]
     return stored["prepared"], attempts or [({}, _next_log_name(out_dir))]
@@ -295,7 +443,9 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
         raise UserError("--force and --resume exclude each other")
     started = time.monotonic()
     if resume and (out_dir / "summary.json").is_file():
-        return json.loads((out_dir / "summary.json").read_text())
+        summary = json.loads((out_dir / "summary.json").read_text())
+        _check_same_case(summary["inputs"], case, out_dir)
+        return summary
     if resume and (out_dir / "case.json").is_file():
         prepared, attempts = _resume_attempts(case, out_dir)
     elif resume and out_dir.exists():
@@ -323,12 +473,23 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
     t0 = time.monotonic()
     # In the pour, beads that rolled off the disk lie on the catch plane: not part of the heap.
     min_z = 0.0 if case.protocol == "pour" else None
-    measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=0.0)
+    settled = settled_column(out_dir)
+    if case.protocol == "lift" and settled is None:
+        raise UserError(f"no log in {out_dir} reports the settled column: the deck is not "
+                        f"{INPUTS / 'in.heap_lift'} of this version")
+    measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=0.0,
+                               settled_height=settled and settled["settled_height_m"])
+    if settled:
+        # the volume fraction of the settled column: N V_bead / (pi R^2 H)
+        radius = float(prepared["variables"]["cylinder_radius"])
+        measurement["settled_aspect_ratio"] = settled["settled_aspect_ratio"]
+        measurement["settled_packing"] = (case.n_beads * math.pi * DIAMETER**3 / 6
+                                          / (math.pi * radius**2 * settled["settled_height_m"]))
     timings["analysis_s"] = round(time.monotonic() - t0, 2)
     timings["total_s"] = round(time.monotonic() - started, 2)
     summary = {
         "status": "complete",
-        "inputs": {**asdict(case), "nprocs": nprocs, "variables": prepared["variables"]},
+        "inputs": {**case_record(case), "nprocs": nprocs, "variables": prepared["variables"]},
         "outputs": measurement,
         "timings": timings,
         "liggghts_version": liggghts_version(result),

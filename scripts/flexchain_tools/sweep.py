@@ -1,67 +1,168 @@
-"""A grid of heap cases: run the missing ones, collect results.csv, draw repose_vs_M.png."""
-import json
-import sys
+"""A grid of heap cases with replicas: run the missing replicas, collect results.csv, draw the
+angle against each parameter that varies.
+
+The sweep folder holds one replica set per case (replicas.py), named by heap.case_name, and
+results.csv: one row per replica and one aggregate row per case (column `row`). A replica that
+is complete in its folder, or listed in an earlier results.csv of the folder whose run folder is
+gone (a study continued from its committed raw results), is not run again.
+"""
+import math
+import numbers
 from pathlib import Path
 
 import pandas as pd
 
 from flexchain_tools.atomic import atomic_path
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap import HeapCase, run_heap
+from flexchain_tools.heap import HeapCase, case_name
+from flexchain_tools.replicas import RECORD_FIELDS, run_replicas
+from flexchain_tools.repose import PILE, REGIMES
 
-RESULT_COLUMNS = ["chain_length", "mu", "status", "angle_of_repose_deg", "angle_std_deg",
-                  "height_m", "base_radius_m", "n_beads", "run_dir"]
+# The values that define a case in results.csv; the grid of a sweep varies some of them.
+GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_speed", "kn",
+                "aspect_ratio"]
+RESULT_COLUMNS = GRID_COLUMNS + [
+    "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
+    "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
+    "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
+    "base_radius_m", "n_sectors_fitted", "regime_reason", "run_dir", "error"]
+# Parameters the angle is plotted against when a sweep varies them, with their axis labels.
+PLOTTED = {"chain_length": "chain length M (beads)", "mu": "friction coefficient mu",
+           "n_beads": "beads", "lift_speed": "lift speed (m/s)",
+           "kn": "contact stiffness k_n (N/m)", "aspect_ratio": "aspect ratio H/D (target)"}
 
 
-def case_dir(out_dir: Path, case: HeapCase) -> Path:
-    return Path(out_dir) / f"M{case.chain_length}_mu{case.mu:g}"
+def case_dir(out_dir, case: HeapCase) -> Path:
+    return Path(out_dir) / case_name(case)
 
 
-def run_sweep(cases, out_dir, nprocs=2, stream=sys.stderr) -> pd.DataFrame:
-    """Run every case that has no summary.json yet (resuming a started one), then collect."""
+def grid_values(case: HeapCase) -> dict:
+    return {"protocol": case.protocol, "preset": case.preset.name,
+            "chain_length": case.chain_length, "mu": case.mu, "n_beads": case.n_beads,
+            "lift_speed": case.preset.lift_speed, "kn": case.preset.kn,
+            "aspect_ratio": case.aspect_ratio}
+
+
+def _key(values: dict) -> tuple:
+    """The grid values as a comparable key (floats to 6 digits, a missing value as "")."""
+    def text(v):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            return ""
+        return f"{v:.6g}" if isinstance(v, numbers.Real) else str(v)
+    return tuple(text(values[name]) for name in GRID_COLUMNS)
+
+
+def _value(v):
+    return None if isinstance(v, float) and math.isnan(v) else v
+
+
+def known_records(results_csv: Path) -> dict:
+    """{grid key: {seed: record}} of the complete replicas in an earlier results.csv."""
+    if not Path(results_csv).is_file():
+        return {}
+    table = pd.read_csv(results_csv)
+    known = {}
+    for _, row in table[(table["row"] == "replica") & table["regime"].isin(REGIMES)].iterrows():
+        record = {name: _value(row.get(name)) for name in RECORD_FIELDS if name in row}
+        record.update(seed=int(row["seed"]), run_dir=row["run_dir"],
+                      angle_std_deg=_value(row["sector_std_deg"]))
+        known.setdefault(_key(row), {})[record["seed"]] = record
+    return known
+
+
+def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None) -> pd.DataFrame:
+    """Run every replica of every case that is not complete yet, then collect the results."""
+    out_dir = Path(out_dir)
+    previous = known_records(out_dir / "results.csv")
     rows = []
     for case in cases:
-        run_dir = case_dir(out_dir, case)
-        summary_file = run_dir / "summary.json"
-        if summary_file.is_file():
-            print(f"flexchain sweep: {run_dir.name} is complete, skipped", file=stream)
-            summary = json.loads(summary_file.read_text())
-        else:
-            print(f"flexchain sweep: running {run_dir.name}", file=stream)
-            try:
-                summary = run_heap(case, run_dir, nprocs=nprocs, resume=run_dir.exists())
-            except UserError as error:
-                print(f"flexchain sweep: {run_dir.name} failed: {error}", file=stream)
-                rows.append({"chain_length": case.chain_length, "mu": case.mu,
-                             "status": f"failed: {error}", "run_dir": str(run_dir)})
-                continue
-        outputs = summary["outputs"]
-        rows.append({"chain_length": case.chain_length, "mu": case.mu,
-                     "status": outputs.get("status", "ok"), "run_dir": str(run_dir),
-                     **{k: outputs.get(k) for k in RESULT_COLUMNS[3:8]}})
+        grid = grid_values(case)
+        folder = case_dir(out_dir, case)
+        summary = run_replicas(case, folder, replicas, nprocs=nprocs, resume=True,
+                               known=previous.get(_key(grid)), stream=stream)
+        for record in summary["replicas"]:
+            row = {**grid, **record, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
+            row["angle_std_deg"] = None
+            rows.append(row)
+        for failure in summary["failed"]:
+            rows.append({**grid, "row": "replica", "regime": "failed", **failure})
+        a = summary["aggregate"]
+        rows.append({**grid, "row": "aggregate", "regime": a["regime"],
+                     "angle_of_repose_deg": a["angle_mean_deg"],
+                     "angle_std_deg": a["angle_std_deg"], "angle_sem_deg": a["angle_sem_deg"],
+                     "n_replicas": a["n_replicas"], "n_piles": a["n_piles"],
+                     "pile_fraction": a["pile_fraction"], "height_ratio": a["height_ratio_mean"],
+                     "settled_aspect_ratio": a["settled_aspect_ratio_mean"],
+                     "regime_reason": a["uncertainty_note"], "run_dir": str(folder),
+                     "error": f"{len(summary['failed'])} replica(s) failed"
+                              if summary["failed"] else None})
     return pd.DataFrame(rows, columns=RESULT_COLUMNS)
 
 
-def write_results(results: pd.DataFrame, out_dir: Path):
-    """results.csv and repose_vs_M.png in out_dir, each written whole or not at all."""
+def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
+    """Write out_dir/results.csv: `results` and the rows of an earlier results.csv there for
+    cases that `results` does not hold (a study continued with other cases keeps them all);
+    then draw the plots (draw_sweep_plots). Each file whole or not at all. Returns the table."""
+    out_dir = Path(out_dir)
+    if (out_dir / "results.csv").is_file():
+        earlier = pd.read_csv(out_dir / "results.csv")
+        new_cases = {_key(row) for _, row in results.iterrows()}
+        kept = earlier[[_key(row) not in new_cases for _, row in earlier.iterrows()]]
+        if not kept.empty:
+            results = pd.concat([kept.reindex(columns=RESULT_COLUMNS), results],
+                                ignore_index=True)
+    with atomic_path(out_dir / "results.csv") as path:
+        results.to_csv(path, index=False)
+    draw_sweep_plots(results, out_dir)
+    return results
+
+
+def varied(results: pd.DataFrame) -> list:
+    """The grid columns that take more than one value."""
+    return [c for c in PLOTTED if results[c].nunique(dropna=True) > 1]
+
+
+def draw_sweep_plots(results: pd.DataFrame, out_dir) -> list:
+    """repose_vs_M.png (always), and repose_vs_<parameter>.png for each other parameter the
+    sweep varies: the mean angle of each case that is a pile, +- its standard error over the
+    pile replicas, one curve per combination of the other varied parameters. Returns the paths."""
+    aggregates = results[results["row"] == "aggregate"]
+    others = [c for c in varied(aggregates) if c != "chain_length"]
+    paths = [_plot_angle_against(aggregates, "chain_length", Path(out_dir) / "repose_vs_M.png")]
+    for column in others:
+        paths.append(_plot_angle_against(aggregates, column,
+                                         Path(out_dir) / f"repose_vs_{column}.png"))
+    return paths
+
+
+def _plot_angle_against(aggregates, x, path) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out_dir = Path(out_dir)
-    with atomic_path(out_dir / "results.csv") as path:
-        results.to_csv(path, index=False)
-    figure, axes = plt.subplots(figsize=(5, 4))
-    measured = results.dropna(subset=["angle_of_repose_deg"])
-    for mu, group in measured.groupby("mu"):
-        group = group.sort_values("chain_length")
-        axes.errorbar(group["chain_length"], group["angle_of_repose_deg"],
-                      yerr=group["angle_std_deg"], marker="o", capsize=3, label=f"mu = {mu:g}")
-    axes.set_xlabel("chain length M (beads)")
-    axes.set_ylabel("angle of repose (deg)")
-    if not measured.empty:
-        axes.legend()
+    figure, axes = plt.subplots(figsize=(5.5, 4))
+    piles = aggregates[aggregates["regime"] == PILE]
+    curves = [c for c in varied(aggregates) if c != x]
+    groups = piles.groupby(curves, dropna=False) if curves else [((), piles)]
+    for values, group in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        label = ", ".join(f"{c} = {v:g}" for c, v in zip(curves, values)) or None
+        group = group.sort_values(x)
+        axes.errorbar(group[x], group["angle_of_repose_deg"],
+                      yerr=group["angle_sem_deg"].fillna(0.0), marker="o", capsize=3,
+                      label=label)
+    span = aggregates[x].max() / aggregates[x].min() if aggregates[x].min() > 0 else 1
+    if x != "chain_length" and span >= 8:
+        axes.set_xscale("log")
+    axes.set_xlabel(PLOTTED[x])
+    axes.set_ylabel("angle of repose (deg), mean +- standard error")
+    left_out = len(aggregates) - len(piles)
+    if left_out:
+        axes.set_title(f"{left_out} of {len(aggregates)} cases are not piles: left out",
+                       fontsize=9)
+    if curves and not piles.empty:
+        axes.legend(fontsize=8)
     figure.tight_layout()
-    with atomic_path(out_dir / "repose_vs_M.png") as path:
-        figure.savefig(path, format="png", dpi=120)
+    with atomic_path(path) as temporary:
+        figure.savefig(temporary, format="png", dpi=120)
     plt.close(figure)
+    return path

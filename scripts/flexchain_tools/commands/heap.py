@@ -1,83 +1,161 @@
-"""`flexchain heap`: build chains, form a heap, print its angle of repose."""
+"""`flexchain heap`: build chains, form a heap, print its regime and angle of repose."""
 import json
 from pathlib import Path
 
-from flexchain_tools.heap import (INPUTS, PRESETS, PROTOCOLS, HeapCase, create_run_folder,
-                                  run_heap, with_stiffness)
 from flexchain_tools.errors import UserError
+from flexchain_tools.heap import (INPUTS, PRESETS, PROTOCOLS, case_name, create_run_folder,
+                                  make_case, run_heap)
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT
+from flexchain_tools.replicas import run_replicas
+from flexchain_tools.repose import PILE
+
+# The options of a case that a sweep takes as lists (its grid is their product), with the
+# HeapCase override each one sets.
+GRID_OPTIONS = ("chain_length", "mu", "beads", "lift_speed", "kn", "aspect_ratio")
 
 
-def add_case_options(parser, many=False):
-    """The options that define a case; with many=True, --chain-length and --mu take lists."""
-    nargs = "+" if many else None
-    parser.add_argument("--chain-length", "-M", type=int, nargs=nargs, default=[12] if many else 12,
-                        help="beads per chain M (default 12)")
-    parser.add_argument("--mu", type=float, nargs=nargs, default=[0.3] if many else 0.3,
-                        help="friction coefficient mu_s = mu_r of beads and walls (default 0.3)")
+def add_case_options(parser, lists=(), without=()):
+    """The options that define a case; those named in `lists` (of GRID_OPTIONS) take lists,
+    those in `without` are left out (the command sets them)."""
+    def option(name, *flags, default=None, **kwargs):
+        if name in without:
+            return
+        many = name in lists
+        if many and default is not None:
+            default = [default]
+        parser.add_argument(*flags, nargs="+" if many else None, default=default, **kwargs)
+
+    option("chain_length", "--chain-length", "-M", type=int, default=12,
+           help="beads per chain M (default 12)")
+    option("mu", "--mu", type=float, default=0.3,
+           help="friction coefficient mu_s = mu_r of beads and walls (default 0.3)")
     parser.add_argument("--protocol", choices=PROTOCOLS, default="lift",
                         help="lift: settle in a tube and lift it (default); "
                              "pour: from a hopper onto a disk")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (about a minute), default (a few thousand beads, minutes), "
                              "paper (the seed's stiffness, for a cluster); see docs/heaps.md")
-    parser.add_argument("--kn", type=float, metavar="N_PER_M",
-                        help="contact stiffness k_n = k_s (and the links' k_nt2, k_c) instead of "
-                             "the preset's; the time step follows as 0.2*sqrt(m/(2 k_n))")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the chain builder")
+    option("beads", "--beads", type=int, metavar="N",
+           help="number of beads instead of the preset's (whole chains: rounded down to a "
+                "multiple of M)")
+    option("aspect_ratio", "--aspect-ratio", type=float, metavar="H/D",
+           help="lift: aspect ratio H/D of the settled column instead of the preset's for this "
+                "M; the tube radius follows from the beads and the settled packing "
+                "(docs/heaps.md)")
+    option("lift_speed", "--lift-speed", type=float, metavar="V",
+           help="lift: speed of the tube (m/s) instead of the preset's")
+    option("kn", "--kn", type=float, metavar="N_PER_M",
+           help="contact stiffness k_n = k_s (and the links' k_nt2, k_c) instead of the "
+                "preset's; the time step follows as 0.2*sqrt(m/(2 k_n))")
+    parser.add_argument("--seed", type=int, default=1,
+                        help="seed of the chain builder (default 1); replica k of --replicas "
+                             "uses seed + k - 1")
     parser.add_argument("--np", type=int, default=2, dest="nprocs",
                         help="MPI ranks (default 2)")
 
 
+def case_from_args(args, **grid):
+    """The case that args define, with `grid` (GRID_OPTIONS names) replacing their values."""
+    values = {name: grid[name] if name in grid else getattr(args, name)
+              for name in GRID_OPTIONS}
+    return make_case(args.protocol, values["chain_length"], values["mu"], args.preset,
+                     seed=args.seed, beads=values["beads"], lift_speed=values["lift_speed"],
+                     kn=values["kn"], aspect_ratio=values["aspect_ratio"])
+
+
+def check_replicas(replicas, least=1, why=""):
+    if not (isinstance(replicas, int) and replicas >= least):
+        raise UserError(f"--replicas must be an integer >= {least}{why}, got {replicas}")
+
+
 def register(subparsers):
     parser = subparsers.add_parser(
-        "heap", help="build chains, form a heap and measure its angle of repose",
-        description="Build chains, run inputs/in.heap_<protocol> under mpirun, measure the angle "
-                    "of repose of the heap at rest and write summary.json in the run folder.")
+        "heap", help="build chains, form a heap, measure its regime and angle of repose",
+        description="Build chains, run inputs/in.heap_<protocol> under mpirun, classify the heap "
+                    "at rest (pile, partial, column or layer), measure the angle of repose of a "
+                    "pile and write summary.json in the run folder.")
     add_case_options(parser)
+    parser.add_argument("--replicas", type=int, default=1, metavar="K",
+                        help="run K chain seeds (seed, seed + 1, ...), each in a sub-folder "
+                             "seed<S>; summary.json then holds every replica and the mean, "
+                             "standard deviation and standard error of the angle over the "
+                             "piles (default 1)")
     parser.add_argument("--out", type=Path,
-                        help="run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset>[-kn<kn>])")
+                        help="run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset>, "
+                             "followed by every option that differs from the preset)")
     mode = parser.add_mutually_exclusive_group()
     mode.add_argument("--force", action="store_true", help="replace an existing run folder")
     mode.add_argument("--resume", action="store_true",
-                      help="continue the run in --out from its last restart")
+                      help="continue the run in --out from its last restart (with --replicas: "
+                           "skip the complete replicas, continue the started ones)")
     parser.add_argument("--prepare-only", action="store_true",
                         help="only build the run folder (chains, meshes, deck.vars) and print "
                              "the mpirun line that runs it, e.g. for inputs/slurm/heap.sbatch")
     parser.set_defaults(func=run)
 
 
-def default_out(case) -> Path:
-    name = f"heap-{case.protocol}-M{case.chain_length}-mu{case.mu:g}-{case.preset.name}"
-    if case.preset != PRESETS[case.preset.name]:
-        name += f"-kn{case.preset.kn:g}"
-    return REPO_ROOT / "runs" / name
+def default_out(case, replicas=1) -> Path:
+    return REPO_ROOT / "runs" / f"heap-{case_name(case, replicas)}"
 
 
 def run(args, extra):
     if args.nprocs < 1:
         raise UserError(f"--np must be at least 1, got {args.nprocs}")
-    preset = PRESETS[args.preset] if args.kn is None else with_stiffness(PRESETS[args.preset], args.kn)
-    case = HeapCase(args.protocol, args.chain_length, args.mu, preset, args.seed)
-    out = args.out or default_out(case)
+    check_replicas(args.replicas)
+    case = case_from_args(args)
+    out = args.out or default_out(case, args.replicas)
     if args.prepare_only:
+        if args.replicas != 1:
+            raise UserError("--prepare-only prepares one run folder: leave out --replicas")
         create_run_folder(case, out, force=args.force)
         print(f"prepared {out}; run it with:")
         print(f"  cd {out} && mpirun -np {args.nprocs} {LIGGGHTS_BINARY} "
               f"-in {INPUTS / f'in.heap_{args.protocol}'} $(cat deck.vars)")
         print(f"then measure: scripts/flexchain repose {out / 'final.dump'}")
         return 0
-    summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume)
-    outputs = summary["outputs"]
-    if outputs.get("status") == "no heap":
-        print(f"no heap: {outputs.get('reason', '')} ({out})")
+    if args.replicas == 1:
+        summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume)
+        print_outputs(summary["outputs"])
+        print(json.dumps(summary["outputs"], indent=2))
+        timings = summary["timings"]
+        print(f"LIGGGHTS: {timings['steps']} steps in {timings['liggghts_s']:.0f} s on "
+              f"{args.nprocs} rank(s), {timings['bead_steps_per_s']:.3g} bead-steps/s")
     else:
-        print(f"angle of repose {outputs['angle_of_repose_deg']:.1f} +- "
-              f"{outputs['angle_std_deg']:.1f} deg, height {1e3 * outputs['height_m']:.1f} mm, "
-              f"base radius {1e3 * outputs['base_radius_m']:.1f} mm, {outputs['n_beads']} beads")
-    print(json.dumps(outputs, indent=2))
-    timings = summary["timings"]
-    print(f"LIGGGHTS: {timings['steps']} steps in {timings['liggghts_s']:.0f} s on "
-          f"{args.nprocs} rank(s), {timings['bead_steps_per_s']:.3g} bead-steps/s")
+        summary = run_replicas(case, out, args.replicas, nprocs=args.nprocs, force=args.force,
+                               resume=args.resume)
+        for record in summary["replicas"]:
+            print(f"seed {record['seed']}: ", end="")
+            print_outputs(record)
+        print_aggregate(summary["aggregate"])
+        if summary.get("failed"):
+            print(f"failed replicas: {summary['failed']}")
+            return 1
     print(f"run folder: {out}")
     return 0
+
+
+def print_outputs(outputs):
+    """One line: the regime and, for a pile, its angle; plainly not an angle otherwise."""
+    ratio = outputs.get("height_ratio")
+    height = f", height ratio {ratio:.2f}" if ratio is not None else ""
+    if outputs["regime"] == PILE:
+        print(f"pile: angle of repose {outputs['angle_of_repose_deg']:.1f} +- "
+              f"{outputs['angle_std_deg']:.1f} deg over the sectors, height {1e3 * outputs['height_m']:.1f} mm, base radius "
+              f"{1e3 * outputs['base_radius_m']:.1f} mm{height}, plateau ratio "
+              f"{outputs['plateau_ratio']:.2f}")
+        return
+    slope = outputs.get("flank_slope_deg")
+    slope = f"; flank slope {slope:.1f} deg, NOT an angle of repose" if slope is not None else ""
+    print(f"{outputs['regime']}: not a pile, no angle of repose ({outputs['regime_reason']})"
+          f"{slope}{height}")
+
+
+def print_aggregate(aggregate):
+    counts = ", ".join(f"{n} {regime}" for regime, n in aggregate["regime_counts"].items() if n)
+    print(f"regime over {aggregate['n_complete']} replicas: {aggregate['regime']} ({counts})")
+    if aggregate["angle_sem_deg"] is not None:
+        print(f"angle of repose over {aggregate['n_piles']} pile replicas: "
+              f"{aggregate['angle_mean_deg']:.2f} +- {aggregate['angle_sem_deg']:.2f} deg "
+              f"(standard error; standard deviation {aggregate['angle_std_deg']:.2f} deg)")
+    else:
+        print(f"angle of repose: {aggregate['uncertainty_note']}")

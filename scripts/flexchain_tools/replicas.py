@@ -1,0 +1,113 @@
+"""Replicas of one heap case: K chain seeds, and the statistics of the angle over them.
+
+A replica set lives in one folder: replica k (1..K) of a case with seed s runs with seed
+s + k - 1 in the sub-folder seed<s + k - 1> (an ordinary run folder, see heap.py), and
+summary.json beside them holds every replica's record and the aggregate, written once every
+replica is complete.
+"""
+import json
+import math
+import shutil
+import statistics
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from flexchain_tools.atomic import write_text_atomic
+from flexchain_tools.errors import UserError
+from flexchain_tools.heap import HeapCase, case_record, run_heap
+from flexchain_tools.repose import COLUMN, LAYER, PARTIAL, PILE, REGIMES
+
+# What a replica's record keeps of its summary's outputs: the same names and meanings.
+RECORD_FIELDS = ("regime", "regime_reason", "angle_of_repose_deg", "angle_std_deg",
+                 "flank_slope_deg", "height_ratio", "plateau_ratio", "settled_aspect_ratio",
+                 "settled_packing", "height_m", "base_radius_m", "n_sectors_fitted", "n_beads")
+# The order in which a tie between regimes is decided: a tie is never a pile.
+TIE_ORDER = (COLUMN, PARTIAL, LAYER, PILE)
+NO_UNCERTAINTY = "fewer than 2 pile replicas: no uncertainty"
+
+
+def replica_seeds(case: HeapCase, replicas: int) -> list:
+    return [case.seed + k for k in range(replicas)]
+
+
+def replica_dir(out_dir, seed) -> Path:
+    return Path(out_dir) / f"seed{seed}"
+
+
+def replica_record(summary: dict, run_dir) -> dict:
+    """The record of one complete run: its seed, folder and RECORD_FIELDS of its outputs."""
+    outputs = summary["outputs"]
+    return {"seed": summary["inputs"]["seed"], "run_dir": str(run_dir),
+            **{name: outputs.get(name) for name in RECORD_FIELDS}}
+
+
+def aggregate(records) -> dict:
+    """The statistics over replica records: the regime counts, the majority regime (a tie goes
+    to the first of TIE_ORDER, so a tie is not a pile) and the mean, standard deviation
+    (n - 1) and standard error of the angle over the pile replicas."""
+    done = [r for r in records if r["regime"] in REGIMES]
+    counts = {regime: sum(r["regime"] == regime for r in done) for regime in REGIMES}
+    regime = max(TIE_ORDER, key=lambda g: (counts[g], -TIE_ORDER.index(g))) if done else None
+    angles = [r["angle_of_repose_deg"] for r in done if r["regime"] == PILE]
+    n = len(angles)
+    std = statistics.stdev(angles) if n >= 2 else None
+    ratios = [r["height_ratio"] for r in done if r.get("height_ratio") is not None]
+    reached = [r["settled_aspect_ratio"] for r in done if r.get("settled_aspect_ratio") is not None]
+    return {
+        "n_replicas": len(records),
+        "n_complete": len(done),
+        "regime": regime,
+        "regime_counts": counts,
+        "n_piles": n,
+        "pile_fraction": n / len(done) if done else None,
+        "angle_mean_deg": statistics.fmean(angles) if n else None,
+        "angle_std_deg": std,
+        "angle_sem_deg": std / math.sqrt(n) if std is not None else None,
+        "uncertainty_note": NO_UNCERTAINTY if n < 2 else "",
+        "height_ratio_mean": statistics.fmean(ratios) if ratios else None,
+        "settled_aspect_ratio_mean": statistics.fmean(reached) if reached else None,
+    }
+
+
+def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, resume=False,
+                 known=None, stream=None) -> dict:
+    """Run the replicas of `case` in out_dir (see the module's doc) and return the set's summary.
+
+    Complete replicas (summary.json present) are kept, started ones continued; `known` maps a
+    seed to the record of a replica whose folder is gone (e.g. from a study's results.csv). A
+    replica that fails is listed under "failed"; summary.json is written only when none did."""
+    out_dir = Path(out_dir)
+    stream = stream or sys.stderr
+    if out_dir.exists() and not (force or resume):
+        raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
+                        "or --resume to continue it")
+    if force and out_dir.exists():
+        shutil.rmtree(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    known = known or {}
+    records, failed = [], []
+    for seed in replica_seeds(case, replicas):
+        run_dir = replica_dir(out_dir, seed)
+        label = f"{out_dir.name}/{run_dir.name}"
+        if (run_dir / "summary.json").is_file():
+            print(f"flexchain: {label} is complete, skipped", file=stream)
+        elif seed in known and not run_dir.exists():
+            print(f"flexchain: {label} is complete in the study's results, skipped", file=stream)
+            records.append(known[seed])
+            continue
+        else:
+            print(f"flexchain: running {label}", file=stream, flush=True)
+        try:
+            summary = run_heap(replace(case, seed=seed), run_dir, nprocs=nprocs,
+                               resume=run_dir.exists())
+        except UserError as error:
+            print(f"flexchain: {label} failed: {error}", file=stream)
+            failed.append({"seed": seed, "run_dir": str(run_dir), "error": str(error)})
+            continue
+        records.append(replica_record(summary, run_dir))
+    result = {"case": case_record(case), "replicas": records, "failed": failed,
+              "aggregate": aggregate(records)}
+    if not failed:
+        write_text_atomic(out_dir / "summary.json", json.dumps(result, indent=2))
+    return result

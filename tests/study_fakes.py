@@ -1,0 +1,38 @@
+"""A stand-in for heap.run_heap in the tests of replicas, sweeps and studies: it writes the
+summary.json that a complete run would, with outputs from a given response, without LIGGGHTS."""
+import json
+from pathlib import Path
+
+from flexchain_tools.heap import case_record
+from flexchain_tools.repose import PILE
+
+
+class FakeHeaps:
+    """Call as run_heap(case, run_dir, nprocs, resume). `response(case)` returns the outputs'
+    regime, angle and height ratio as a dict; every call is recorded in `calls`."""
+
+    def __init__(self, response):
+        self.response = response
+        self.calls = []
+
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False):
+        run_dir = Path(run_dir)
+        self.calls.append((case, run_dir, resume))
+        if (run_dir / "summary.json").is_file():
+            return json.loads((run_dir / "summary.json").read_text())
+        run_dir.mkdir(parents=True, exist_ok=True)
+        values = self.response(case)
+        pile = values["regime"] == PILE
+        outputs = {"regime": values["regime"], "regime_reason": "" if pile else "test shape",
+                   "angle_of_repose_deg": values.get("angle") if pile else None,
+                   "angle_std_deg": 2.0 if pile else None,
+                   "flank_slope_deg": values.get("angle"),
+                   "height_ratio": values.get("height_ratio", 0.5), "plateau_ratio": 0.3,
+                   "settled_aspect_ratio": values.get("settled_aspect_ratio",
+                                                      case.aspect_ratio),
+                   "settled_packing": 0.47, "height_m": 0.02, "base_radius_m": 0.03,
+                   "n_sectors_fitted": 8, "n_beads": case.n_beads}
+        summary = {"status": "complete", "inputs": {**case_record(case), "nprocs": nprocs},
+                   "outputs": outputs}
+        (run_dir / "summary.json").write_text(json.dumps(summary))
+        return summary
