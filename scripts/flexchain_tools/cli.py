@@ -6,7 +6,7 @@ import sys
 from flexchain_tools.errors import UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
-COMMAND_MODULES = ["heap", "sweep", "bench",
+COMMAND_MODULES = ["heap", "sweep", "calibrate", "bench",
                    "build_chains", "repose", "test"]
 
 

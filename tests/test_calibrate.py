@@ -1,0 +1,166 @@
+"""`calibrate`: the bracketing and refinement of mu on stub responses (monotone, noisy, curved,
+out of reach, several chain lengths), and the command on the sweep machinery with fake heaps."""
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from flexchain_tools import replicas
+from flexchain_tools.calibrate import Estimate, calibrate
+from flexchain_tools.cli import main
+from study_fakes import FakeHeaps
+
+
+def stub(response, sem=0.5, noise=0.0, seed=0, chain_lengths=(1,)):
+    """evaluate(mu): the angle response(m, mu) + Gaussian noise of `noise` deg, with the
+    standard error `sem`, for each chain length; counts its calls."""
+    rng = np.random.default_rng(seed)
+
+    def evaluate(mu):
+        evaluate.calls.append(mu)
+        return [Estimate(m, response(m, mu) + noise * rng.standard_normal(), sem, 3, 3)
+                for m in chain_lengths]
+    evaluate.calls = []
+    return evaluate
+
+
+def linear(m, mu):
+    return 20.0 + 30.0 * mu
+
+
+def test_a_linear_response_is_solved_with_its_uncertainty_from_the_slope():
+    evaluate = stub(linear)
+    result = calibrate(evaluate, [1], [26.0])
+    assert result["status"] == "converged"
+    assert result["mu"] == pytest.approx(0.2, abs=1e-3)             # (26 - 20) / 30
+    assert result["mu_uncertainty"] == pytest.approx(0.5 / 30, rel=1e-6)
+    assert evaluate.calls[:2] == [0.05, 1.0] and result["n_evaluations"] == 3
+    assert result["n_runs"] == 3 * 3
+    assert [e["mu"] for e in result["evaluations"]] == sorted(evaluate.calls)
+
+
+def test_a_curved_response_converges_within_the_uncertainty():
+    def curved(m, mu):
+        return 20.0 + 25.0 * (1.0 - math.exp(-3.0 * mu))
+    evaluate = stub(curved, sem=0.3)
+    result = calibrate(evaluate, [1], [40.0])
+    exact = -math.log(1.0 - 20.0 / 25.0) / 3.0                      # 0.536
+    assert result["status"] in ("converged", "resolution")
+    final = [e for e in result["evaluations"] if e["mu"] == pytest.approx(result["mu"], abs=0.02)]
+    assert final, result
+    assert abs(curved(1, result["mu"]) - 40.0) <= 2 * 0.3
+    assert result["mu"] == pytest.approx(exact, abs=0.02)
+    assert len(evaluate.calls) <= 10
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_noisy_response_lands_within_a_few_uncertainties(seed):
+    evaluate = stub(linear, sem=0.5, noise=0.5, seed=seed)
+    result = calibrate(evaluate, [1], [35.0])
+    assert result["status"] in ("converged", "resolution")
+    assert abs(result["mu"] - 0.5) <= 4 * result["mu_uncertainty"] + 0.01
+    assert len(evaluate.calls) <= 10
+
+
+@pytest.mark.parametrize("target, words", [(80.0, "20.0 to 50.0 deg"), (12.0, "21.5 to 50.0")])
+def test_a_target_out_of_reach_is_said_with_the_reachable_range(target, words):
+    evaluate = stub(linear)
+    result = calibrate(evaluate, [1], [target], mu_range=(0.0, 1.0) if target > 50 else
+                       (0.05, 1.0))
+    assert result["status"] == "out of reach" and result["mu"] is None
+    assert words in result["message"] and f"target {target:g}" in result["message"]
+    assert len(evaluate.calls) == 2
+
+
+def test_several_chain_lengths_share_one_mu_by_weighted_least_squares():
+    offsets = {4: 30.0, 12: 34.0, 24: 36.0}
+    sems = {4: 0.4, 12: 0.8, 24: 1.6}
+
+    def evaluate(mu):
+        return [Estimate(m, offsets[m] + 20.0 * mu, sems[m], 3, 3) for m in (4, 12, 24)]
+    targets = [38.0, 44.0, 47.0]            # exact mu: 0.4, 0.5, 0.55
+    result = calibrate(evaluate, [4, 12, 24], targets)
+    # the weighted least-squares mu, computed directly: minimise sum w (a + 20 mu - t)^2
+    w = np.array([1 / sems[m] ** 2 for m in (4, 12, 24)])
+    exact = np.array([(t - offsets[m]) / 20.0 for t, m in zip(targets, (4, 12, 24))])
+    expected = float(w @ exact / w.sum())
+    assert result["status"] in ("converged", "resolution")
+    assert result["mu"] == pytest.approx(expected, abs=1e-6)
+    assert result["mu_uncertainty"] == pytest.approx(1 / math.sqrt((w * 400).sum()), rel=1e-6)
+    residuals = result["residuals_at_mu_deg"]
+    assert residuals["4"] == pytest.approx(offsets[4] + 20 * expected - 38.0)
+
+
+def test_heaps_that_are_no_piles_stop_the_calibration_plainly():
+    def evaluate(mu):
+        piles = 3 if mu < 0.5 else 1
+        return [Estimate(24, 40.0 if piles > 1 else 41.0, 0.5 if piles > 1 else None, piles, 3)]
+    result = calibrate(evaluate, [24], [45.0])
+    assert result["status"] == "no pile"
+    assert "M = 24 gave 1 pile(s) in 3 replicas" in result["message"]
+
+
+def test_a_falling_response_is_bracketed_too():
+    evaluate = stub(lambda m, mu: 50.0 - 30.0 * mu)
+    result = calibrate(evaluate, [1], [35.0])
+    assert result["status"] == "converged" and result["mu"] == pytest.approx(0.5, abs=1e-3)
+
+
+# --- the command, on the sweep and replica machinery -------------------------------------------
+
+def heap_angle(case):
+    """The fake heaps' angle: linear in mu, with a spread of 1 deg over the seeds."""
+    return {"regime": "pile", "angle": 20.0 + 30.0 * case.mu + (case.seed - 2) * 1.0}
+
+
+def test_the_command_calibrates_through_sweep_cases_and_resumes(tmp_path, monkeypatch, capsys):
+    fake = FakeHeaps(heap_angle)
+    monkeypatch.setattr(replicas, "run_heap", fake)
+    out = tmp_path / "cal"
+    command = ["calibrate", "--preset", "quick", "--chain-length", "1", "--target-angle", "26",
+               "--out", str(out)]
+    assert main(command) == 0
+    printed = capsys.readouterr().out
+    calibration = json.loads((out / "calibration.json").read_text())
+    assert calibration["status"] == "converged"
+    assert calibration["mu"] == pytest.approx(0.2, abs=0.01)
+    assert calibration["replicas"] == 3 and calibration["n_runs"] == 3 * len(
+        calibration["evaluations"])
+    assert f"mu = {calibration['mu']:.4g} +- " in printed
+    # each evaluation is a sweep case with 3 replicas in the calibration folder
+    results = pd.read_csv(out / "results.csv")
+    aggregates = results[results["row"] == "aggregate"]
+    assert sorted(aggregates["mu"]) == sorted(e["mu"] for e in calibration["evaluations"])
+    assert aggregates["angle_sem_deg"].tolist() == pytest.approx([1 / math.sqrt(3)] * len(aggregates))
+    assert (out / "calibration.png").read_bytes().startswith(b"\x89PNG")
+    assert (out / "command.txt").read_text().startswith("scripts/flexchain calibrate --preset")
+    # a second call finds every replica complete and gives the same result
+    runs = len(fake.calls)
+    fake.calls.clear()
+    assert main(command) == 0
+    assert all((run_dir / "summary.json").is_file() for _, run_dir, _ in fake.calls)
+    assert len(fake.calls) == runs
+    assert json.loads((out / "calibration.json").read_text()) == calibration
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--target-angle", "26", "--replicas", "1"],
+     "--replicas must be an integer >= 2 (a calibration needs a standard error), got 1"),
+    (["--target-angle", "abc"], "--target-angle must be angles in degrees between 0 and 90"),
+    (["--target-angle", "95"], "got '95'"),
+    (["--target-angle", "nan"], "got 'nan'"),
+    (["--target-angle", "26", "30"], "needs one angle per --chain-length: got 2 for 1"),
+    (["--target-angle", "26", "--mu-range", "0.5", "0.1"], "--mu-range must satisfy"),
+    (["--target-angle", "26", "--max-evaluations", "1"], "--max-evaluations must be at least 2"),
+])
+def test_bad_calibrate_options_are_clear_errors(tmp_path, monkeypatch, capsys, options, message):
+    fake = FakeHeaps(heap_angle)
+    monkeypatch.setattr(replicas, "run_heap", fake)
+    out = tmp_path / "cal"
+    assert main(["calibrate", "--preset", "quick", "--chain-length", "1", "--out", str(out),
+                 *options]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("flexchain calibrate: error: ") and message in error
+    assert fake.calls == [] and not out.exists()
