@@ -6,7 +6,7 @@ import sys
 from flexchain_tools.errors import UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
-COMMAND_MODULES = ["heap", "sweep", "calibrate", "bench",
+COMMAND_MODULES = ["heap", "sweep", "calibrate", "transition", "validation_plots", "bench",
                    "build_chains", "repose", "test"]
 
 
