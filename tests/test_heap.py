@@ -11,8 +11,9 @@ import sys
 import pytest
 
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import (MIN_TUBE_DIAMETERS, PRESETS, SETTLED_PACKING, by_chain_length,
-                                  container_radius, make_case, resume_points, tube_radius)
+from flexchain_tools.heap import (MIN_TUBE_DIAMETERS, PRESETS, by_chain_length,
+                                  container_radius, lift_tube_radius, make_case, resume_points,
+                                  settled_packing, tube_radius)
 from flexchain_tools.liggghts import REPO_ROOT
 
 
@@ -175,10 +176,21 @@ def test_the_tube_radius_gives_the_aspect_ratio(n_beads, aspect_ratio, packing):
     assert height / (2 * radius) == pytest.approx(aspect_ratio, rel=1e-12)
 
 
-def test_2400_beads_at_the_measured_packing_give_the_columns_measured():
-    # 2,400 beads of M = 12 in a tube of 15 mm settled 30 mm high: H/D 1.0
-    assert tube_radius(2400, 1.0, by_chain_length(SETTLED_PACKING, 12)) == pytest.approx(
-        0.015, rel=0.05)
+# The settled columns measured (docs/heaps.md, "Aspect ratio"): beads, M, tube radius (m),
+# settled height (m)
+SETTLED_COLUMNS = [(2400, 1, 0.01504, 0.02529), (2400, 12, 0.01504, 0.03018),
+                   (2400, 24, 0.01504, 0.03100), (720, 1, 0.00698, 0.03690),
+                   (720, 12, 0.00698, 0.04599), (720, 24, 0.00698, 0.04924)]
+
+
+@pytest.mark.parametrize("n_beads, chain_length, radius, height", SETTLED_COLUMNS)
+def test_the_packing_model_gives_the_settled_columns_measured(n_beads, chain_length, radius,
+                                                             height):
+    packing = n_beads * math.pi * 0.002**3 / 6 / (math.pi * radius**2 * height)
+    assert settled_packing(chain_length, radius) == pytest.approx(packing, abs=0.002)
+    # and the tube for the H/D reached is the tube it was measured in
+    assert lift_tube_radius(n_beads, height / (2 * radius), chain_length) == pytest.approx(
+        radius, rel=0.005)
 
 
 def test_tables_by_chain_length_interpolate_linearly_and_hold_their_ends():

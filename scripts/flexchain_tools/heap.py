@@ -42,11 +42,11 @@ BUILD_PACKING = 0.1     # volume fraction at which the builder grows chains (it 
 # stands. Replace them with the measured values.
 PROVISIONAL_ASPECT_RATIOS = ((1, 1.0), (4, 1.5), (12, 3.0), (24, 4.0))
 
-# The settled packing fraction by chain length, (M, phi) pairs: N V_bead / (pi R^2 H) of columns
-# settled in the lift's tube, with H = 2 <z> (the deck prints both after the settle). Measured
-# on 2,400 beads in a 15 mm tube (docs/heaps.md, "Aspect ratio"); the tube radius for an aspect
-# ratio follows from it, and every run reports the H/D it really reached.
-SETTLED_PACKING = ((1, 0.47), (12, 0.47), (24, 0.47))
+# The packing fraction N V_bead / (pi R^2 H) of a column settled in the lift's tube of radius R,
+# phi = bulk - wall * d0 / R, by chain length: (M, bulk, wall). Fitted through two settled
+# columns per M, in tubes 7.0 and 15.0 bead diameters wide (docs/heaps.md, "Aspect ratio"); the
+# tube radius for an aspect ratio follows from it, and every run reports the H/D it reached.
+SETTLED_PACKING = ((1, 0.581, 0.166), (12, 0.503, 0.263), (24, 0.505, 0.366))
 
 # The narrowest tube, in bead diameters: a column fewer beads across has the packing of its wall,
 # not of the material, and a chain needs about 4 d to turn back inside it (its tightest U-turn is
@@ -59,6 +59,14 @@ def by_chain_length(table, chain_length) -> float:
     lengths, the end values beyond them."""
     lengths, values = zip(*table)
     return float(np.interp(chain_length, lengths, values))
+
+
+def settled_packing(chain_length: int, radius: float) -> float:
+    """The packing fraction of a settled column of chains of `chain_length` in a tube of
+    `radius` (m): SETTLED_PACKING, linear in M between its chain lengths."""
+    lengths, bulk, wall = zip(*SETTLED_PACKING)
+    return float(np.interp(chain_length, lengths, bulk)
+                 - np.interp(chain_length, lengths, wall) * DIAMETER / radius)
 
 
 def tube_radius(n_beads: int, aspect_ratio: float, packing: float) -> float:
@@ -143,7 +151,9 @@ class HeapCase:
                             f"{self.aspect_ratio}")
         radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * DIAMETER / 2
         if radius < narrowest:
-            largest = self.aspect_ratio * (radius / narrowest) ** 3
+            largest = (self.n_beads * math.pi * DIAMETER**3 / 6
+                       / (2 * math.pi * settled_packing(self.chain_length, narrowest)
+                          * narrowest**3))
             raise UserError(
                 f"--aspect-ratio {self.aspect_ratio:g} with {self.n_beads} beads of M = "
                 f"{self.chain_length} needs a tube {2e3 * radius:.2f} mm wide, narrower than "
@@ -201,12 +211,20 @@ def case_name(case: HeapCase, replicas: int = 1) -> str:
 
 
 def container_radius(case: HeapCase) -> float:
-    """The lift's tube, from the aspect ratio and the settled packing of the case's chains; the
-    pour's hopper, from the preset."""
+    """The lift's tube (lift_tube_radius); the pour's hopper, from the preset."""
     if case.protocol == "pour":
         return case.preset.hopper_radius
-    return tube_radius(case.n_beads, case.aspect_ratio,
-                       by_chain_length(SETTLED_PACKING, case.chain_length))
+    return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
+
+
+def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:
+    """The tube radius (m) in which n_beads beads of chains of `chain_length` settle into a
+    column of `aspect_ratio` H/D. The packing depends a little on the radius (settled_packing):
+    a fixed-point iteration, which contracts by about 0.1 per step."""
+    radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, math.inf))
+    for _ in range(20):
+        radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, radius))
+    return radius
 
 
 # --- preparation ------------------------------------------------------------------------------
