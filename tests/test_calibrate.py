@@ -133,7 +133,8 @@ def test_the_command_calibrates_through_sweep_cases_and_resumes(tmp_path, monkey
     results = pd.read_csv(out / "results.csv")
     aggregates = results[results["row"] == "aggregate"]
     assert sorted(aggregates["mu"]) == sorted(e["mu"] for e in calibration["evaluations"])
-    assert aggregates["angle_sem_deg"].tolist() == pytest.approx([1 / math.sqrt(3)] * len(aggregates))
+    assert aggregates["angle_sem_deg"].tolist() == pytest.approx(
+        [1 / math.sqrt(3)] * len(aggregates))
     assert (out / "calibration.png").read_bytes().startswith(b"\x89PNG")
     assert (out / "command.txt").read_text().startswith("scripts/flexchain calibrate --preset")
     # a second call finds every replica complete and gives the same result

@@ -80,7 +80,7 @@ def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None) -> pd.DataFrame
         summary = run_replicas(case, folder, replicas, nprocs=nprocs, resume=True,
                                known=previous.get(_key(grid)), stream=stream)
         for record in summary["replicas"]:
-            row = {**grid, **record, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
+            row = {**record, **grid, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
             row["angle_std_deg"] = None
             rows.append(row)
         for failure in summary["failed"]:

@@ -106,8 +106,10 @@ def run(args, extra):
 
 
 def estimate(row) -> Estimate:
+    """The Estimate of one aggregate row of results.csv."""
     def number(value):
         return None if value != value else float(value)       # NaN: none
-    return Estimate(chain_length=int(row["chain_length"]), mean_deg=number(row["angle_of_repose_deg"]),
+    return Estimate(chain_length=int(row["chain_length"]),
+                    mean_deg=number(row["angle_of_repose_deg"]),
                     sem_deg=number(row["angle_sem_deg"]), n_piles=int(row["n_piles"]),
                     n_replicas=int(row["n_replicas"]))

@@ -140,7 +140,8 @@ def print_outputs(outputs):
     height = f", height ratio {ratio:.2f}" if ratio is not None else ""
     if outputs["regime"] == PILE:
         print(f"pile: angle of repose {outputs['angle_of_repose_deg']:.1f} +- "
-              f"{outputs['angle_std_deg']:.1f} deg over the sectors, height {1e3 * outputs['height_m']:.1f} mm, base radius "
+              f"{outputs['angle_std_deg']:.1f} deg over the sectors, height "
+              f"{1e3 * outputs['height_m']:.1f} mm, base radius "
               f"{1e3 * outputs['base_radius_m']:.1f} mm{height}, plateau ratio "
               f"{outputs['plateau_ratio']:.2f}")
         return

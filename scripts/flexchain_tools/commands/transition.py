@@ -47,7 +47,7 @@ def run(args, extra):
         fractions = ", ".join(f"H/D {p['reached']:.3g}: {p['piles']:.2f}" for p in entry["points"])
         value = entry["critical_aspect_ratio"]
         print(f"M = {m}: pile fraction {fractions}")
-        print(f"  critical aspect ratio: "
+        print("  critical aspect ratio: "
               + (f"{value:.3g}" if value is not None else entry["note"]))
     print(f"results: {args.out / 'transition.csv'}, {args.out / 'transition.png'}")
     return 0 if (results["regime"] == "failed").sum() == 0 else 1
