@@ -23,7 +23,7 @@ import numpy as np
 
 from flexchain_tools import meshes
 from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
+from flexchain_tools.chain_builder import Cylinder, bead_volume, build_chains, write_data_file
 from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import REPO_ROOT, liggghts_command, run_loops
 from flexchain_tools.repose_report import analyse_dump
@@ -72,7 +72,7 @@ def settled_packing(chain_length: int, radius: float) -> float:
 def tube_radius(n_beads: int, aspect_ratio: float, packing: float) -> float:
     """The radius R (m) of the tube in which n_beads beads settle at volume fraction `packing`
     into a column of aspect ratio H/D = aspect_ratio: N V_bead / packing = pi R^2 H, H = 2 R H/D."""
-    volume = n_beads * math.pi * DIAMETER**3 / 6
+    volume = n_beads * bead_volume(DIAMETER)
     return (volume / (2 * math.pi * packing * aspect_ratio)) ** (1 / 3)
 
 
@@ -151,7 +151,7 @@ class HeapCase:
                             f"{self.aspect_ratio}")
         radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * DIAMETER / 2
         if radius < narrowest:
-            largest = (self.n_beads * math.pi * DIAMETER**3 / 6
+            largest = (self.n_beads * bead_volume(DIAMETER)
                        / (2 * math.pi * settled_packing(self.chain_length, narrowest)
                           * narrowest**3))
             raise UserError(
@@ -496,12 +496,12 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
         raise UserError(f"no log in {out_dir} reports the settled column: the deck is not "
                         f"{INPUTS / 'in.heap_lift'} of this version")
     measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=0.0,
-                               settled_height=settled and settled["settled_height_m"])
+                               settled_height=settled["settled_height_m"] if settled else None)
     if settled:
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)
         radius = float(prepared["variables"]["cylinder_radius"])
         measurement["settled_aspect_ratio"] = settled["settled_aspect_ratio"]
-        measurement["settled_packing"] = (case.n_beads * math.pi * DIAMETER**3 / 6
+        measurement["settled_packing"] = (case.n_beads * bead_volume(DIAMETER)
                                           / (math.pi * radius**2 * settled["settled_height_m"]))
     timings["analysis_s"] = round(time.monotonic() - t0, 2)
     timings["total_s"] = round(time.monotonic() - started, 2)
