@@ -153,9 +153,15 @@ def features(**changes):
      COLUMN),
     (features(plateau_ratio=0.66, slenderness=1.9, n_sectors_fitted=3, flank_slope_deg=None),
      COLUMN),
-    # an M = 12 column that sank to half its height with upright walls (quick preset, H/D 3.3)
+    # M = 12 and M = 24 columns that sank to half their height with upright walls (quick
+    # preset, H/D 3.3 and 3.9)
     (features(plateau_ratio=0.67, slenderness=2.2, n_sectors_fitted=2, flank_slope_deg=None,
               height_ratio=0.51), PARTIAL),
+    (features(plateau_ratio=0.63, slenderness=2.33, n_sectors_fitted=0, flank_slope_deg=None,
+              height_ratio=0.49), PARTIAL),
+    # a low cone of 720 single beads (quick preset, H/D 1.0)
+    (features(plateau_ratio=0.05, slenderness=0.36, flank_slope_deg=15.0, height_ratio=0.50),
+     PILE),
 ])
 def test_the_real_shapes_get_their_regime(shape, regime):
     assert classify_regime(shape)[0] == regime
