@@ -7,9 +7,10 @@ from flexchain_tools.checkout import require_checkout
 from flexchain_tools.errors import UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
-COMMAND_MODULES = ["heap", "sweep", "bench", "build_chains", "repose", "analyse", "vtp", "test"]
+COMMAND_MODULES = ["heap", "sweep", "calibrate", "transition", "validation_plots", "bench",
+                   "build_chains", "repose", "analyse", "vtp", "test"]
 # The commands that run LIGGGHTS (or the tests) and so need the checkout, not only the package.
-CHECKOUT_COMMANDS = {"heap", "sweep", "bench", "test"}
+CHECKOUT_COMMANDS = {"heap", "sweep", "calibrate", "transition", "bench", "test"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,7 +26,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args, extra = parser.parse_known_args(argv)
+    args.argv = argv       # the command line as given, for the studies' command.txt
     if extra and not getattr(args, "accepts_extra", False):
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:

@@ -132,6 +132,8 @@ def _names(folder: Path) -> list:
 
 _THERMO_HEADER = re.compile(r"^\s*Step\s")
 _MARK = re.compile(r"^flexchain: (\w+) ")
+# The phases of the decks (the other "flexchain:" lines report on them: settled, finished, ...).
+PHASES = ("settle", "relax", "lift", "rest", "pour")
 
 
 def phase_marks(log_text: str) -> list:
@@ -156,7 +158,7 @@ def phase_marks(log_text: str) -> list:
             mark = _MARK.match(line)
             if mark and mark.group(1) == "experiment":
                 marks, pending, step = [], [], 0
-            elif mark and mark.group(1) != "finished":
+            elif mark and mark.group(1) in PHASES:
                 if step is None:
                     pending.append(mark.group(1))
                 else:
