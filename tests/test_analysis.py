@@ -165,7 +165,7 @@ def test_free_beads_have_no_links_angles_or_length():
 def test_core_packing_of_lattice_cones(kind, packing):
     frame = lattice_cone(kind, 2e-3, 0.06, 30.0, seed=4)
     heap = measure_heap(frame, base_z=0.0)
-    assert heap.status == "heap", heap.reason
+    assert heap.regime == "pile", heap.reason
     core = core_packing(frame, heap)
     assert core["core_beads"] > 1000
     assert core["core_radius_m"] == pytest.approx(0.03, abs=2e-3)

@@ -3,8 +3,9 @@ import contextlib
 import io
 import re
 
-from flexchain_tools.heap import PRESETS, HeapCase
+from flexchain_tools.heap import make_case
 from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.replicas import replica_dir
 from flexchain_tools.sweep import case_dir, run_sweep, write_results
 
 DOC = REPO_ROOT / "docs" / "python-api.md"
@@ -18,10 +19,11 @@ def test_the_examples_of_the_python_api_doc_run(quick_run, tmp_path, monkeypatch
     runs = tmp_path / "runs"
     runs.mkdir()
     (runs / quick_run.name).symlink_to(quick_run)
-    case = HeapCase("lift", 12, 0.3, PRESETS["quick"])
-    case_dir(runs / "sweep", case).parent.mkdir()
-    case_dir(runs / "sweep", case).symlink_to(quick_run)
-    write_results(run_sweep([case], runs / "sweep", stream=io.StringIO()), runs / "sweep")
+    case = make_case("lift", 12, 0.3, "quick")
+    case_dir(runs / "sweep", case).mkdir(parents=True)
+    replica_dir(case_dir(runs / "sweep", case), case.seed).symlink_to(quick_run)
+    write_results(run_sweep([case], runs / "sweep", replicas=1, stream=io.StringIO()),
+                  runs / "sweep")
     monkeypatch.chdir(tmp_path)
     namespace = {}
     output = io.StringIO()
@@ -29,7 +31,7 @@ def test_the_examples_of_the_python_api_doc_run(quick_run, tmp_path, monkeypatch
         with contextlib.redirect_stdout(output):
             exec(compile(block, str(DOC), "exec"), namespace)
     printed = output.getvalue()
-    assert "heap" in printed and "taut" in printed
+    assert namespace["heap"].regime in printed             # measure_heap's example
+    assert "taut" in printed
     assert namespace["analysis"].summary["step"].tolist() == namespace["folder"].steps()
-    assert namespace["results"]["angle_of_repose_deg"].iloc[0] == \
-        namespace["summary"]["outputs"]["angle_of_repose_deg"]
+    assert namespace["results"]["regime"].iloc[0] == namespace["summary"]["outputs"]["regime"]

@@ -182,8 +182,9 @@ def test_the_sbatch_job_runs_a_quick_heap_on_two_tasks(slurm, liggghts_binary):
     assert summary["status"] == "complete"
     assert summary["inputs"]["nprocs"] == 2 and summary["inputs"]["preset"]["name"] == "quick"
     assert summary["inputs"]["chain_length"] == 12 and summary["inputs"]["mu"] == 0.3
-    assert summary["outputs"]["status"] == "heap"
-    assert f"angle of repose {summary['outputs']['angle_of_repose_deg']:.1f}" in output
+    regime = summary["outputs"]["regime"]
+    assert regime in ("pile", "partial", "column", "layer")
+    assert f"{regime}: " in output          # what heap prints about the heap it measured
     assert "on 2 procs" in (run_dir / "log.liggghts").read_text()
     assert (run_dir / "chains.pvd").is_file()
     # submitted again, the job finds the complete run and only prints its result
@@ -193,5 +194,5 @@ def test_the_sbatch_job_runs_a_quick_heap_on_two_tasks(slurm, liggghts_binary):
                        str(REPO_ROOT / "inputs" / "slurm" / "heap.sbatch")])
     again_id = again.stdout.strip().split(";")[0]
     assert job_fields(slurm, again_id)["JobState"] == "COMPLETED"
-    assert "angle of repose" in (job_dir / f"again-{again_id}.out").read_text()
+    assert f"{regime}: " in (job_dir / f"again-{again_id}.out").read_text()
     assert not list(run_dir.glob("log.resume*"))

@@ -27,7 +27,7 @@ SUMMARY_COLUMNS = [
     "z_nc_same_chain_mean", "z_nc_other_chain_mean", "z_links_mean", "taut_fraction",
     "slack_fraction", "touching_fraction", "tension_mean_n", "tension_max_n", "n_angles",
     "at_stop_fraction", "flex_angle_mean_deg", "core_packing_fraction", "core_radius_m",
-    "core_bottom_m", "core_top_m", "core_beads", "heap_status", "angle_of_repose_deg",
+    "core_bottom_m", "core_top_m", "core_beads", "heap_regime", "angle_of_repose_deg",
     "heap_height_m", "end_to_end_mean_m", "radius_of_gyration_mean_m"]
 
 

@@ -37,7 +37,6 @@ from flexchain_tools.run_log import LiggghtsError, thermo_tables
 INPUTS = REPO_ROOT / "inputs"
 BENCH_DECK = INPUTS / "bench" / "in.bench"
 SETTLED_PACKING = 0.6     # volume fraction assumed when sizing the box
-SETTLE_DT = stable_time_step(SETTLE_KN)   # the heaps' soft stiffness (heap.SETTLE_KN), its dt
 STIFF_SETTLE_TIME = 0.05  # s at the model's stiffness after the soft settle
 # Files whose content shapes the packing: a change to any of them makes a new cache entry.
 TOOLS = REPO_ROOT / "scripts" / "flexchain_tools"
@@ -86,7 +85,7 @@ def _cache_key(request: PackingRequest) -> str:
     digest = hashlib.sha256(json.dumps(asdict(request), sort_keys=True).encode())
     for path in SHAPING_FILES:
         digest.update(path.read_bytes())
-    digest.update(repr((SETTLE_KN, SETTLE_DT)).encode())   # defined in heap.py
+    digest.update(repr((SETTLE_KN, stable_time_step(SETTLE_KN))).encode())   # from heap.py
     return digest.hexdigest()[:16]
 
 
@@ -141,8 +140,9 @@ def _build(request: PackingRequest, work: Path, nprocs: int) -> dict:
     # Falling from the top of the column takes sqrt(2 h/g); twice that, and 0.1 s to calm down,
     # soft. Then STIFF_SETTLE_TIME at the model's own stiffness, which releases the soft overlaps.
     soft_time = 2.0 * math.sqrt(2.0 * chains.fill_height / model["gravity"]) + 0.1
+    soft_dt = stable_time_step(SETTLE_KN)
     settled = _settle(chains, work, "soft", side, soft_time,
-                      {"kn": SETTLE_KN, "kt": SETTLE_KN, "dt": SETTLE_DT}, nprocs)
+                      {"kn": SETTLE_KN, "kt": SETTLE_KN, "dt": soft_dt}, nprocs, soft_dt)
     settled = _settle(settled, work, "stiff", side, STIFF_SETTLE_TIME, {}, nprocs,
                       dt=model["dt"])
     atoms_z = settled.positions[..., 2]
@@ -157,7 +157,7 @@ def _build(request: PackingRequest, work: Path, nprocs: int) -> dict:
 
 
 def _settle(chains, work: Path, phase: str, side: float, duration: float, overrides: dict,
-            nprocs: int, dt=SETTLE_DT):
+            nprocs: int, dt: float):
     """Run in.bench for `duration` (s) from `chains`; return the chains at their new positions."""
     data = f"{phase}.data"
     write_data_file(chains, work / data)

@@ -9,6 +9,7 @@ A run folder holds everything of one case:
   chains.pvd, vtp/     the chains for ParaView (paraview.py)
   summary.json         written last and atomically: its presence means the case is complete
 """
+import functools
 import json
 import math
 import re
@@ -34,9 +35,23 @@ from flexchain_tools.run_log import failure, run_loops
 
 INPUTS = REPO_ROOT / "inputs"
 PROTOCOLS = ("lift", "pour")
-_MODEL = read_model_settings()
-DIAMETER = _MODEL["d0"]          # (m), from inputs/model.settings
-DENSITY = _MODEL["density"]      # (kg/m^3)
+
+
+@functools.lru_cache(maxsize=None)
+def _model_bead() -> tuple:
+    settings = read_model_settings()
+    return settings["d0"], settings["density"]
+
+
+def bead_diameter() -> float:
+    """d0 (m) of inputs/model.settings, read when first needed: importing this module (as the
+    command line does for its help) needs no checkout."""
+    return _model_bead()[0]
+
+
+def bead_density() -> float:
+    """The beads' density (kg/m^3) of inputs/model.settings."""
+    return _model_bead()[1]
 # The lift deck's settle: the loose fill falls and comes to rest at SETTLE_KN (with the time step
 # that it allows), then relaxes at the run's own stiffness for up to MAX_RELAX_TIME.
 SETTLE_KN = 1.0e4       # N/m
@@ -75,13 +90,13 @@ def settled_packing(chain_length: int, radius: float) -> float:
     `radius` (m): SETTLED_PACKING, linear in M between its chain lengths."""
     lengths, bulk, wall = zip(*SETTLED_PACKING)
     return float(np.interp(chain_length, lengths, bulk)
-                 - np.interp(chain_length, lengths, wall) * DIAMETER / radius)
+                 - np.interp(chain_length, lengths, wall) * bead_diameter() / radius)
 
 
 def tube_radius(n_beads: int, aspect_ratio: float, packing: float) -> float:
     """The radius R (m) of the tube in which n_beads beads settle at volume fraction `packing`
     into a column of aspect ratio H/D = aspect_ratio: N V_bead / packing = pi R^2 H, H = 2 R H/D."""
-    volume = n_beads * bead_volume(DIAMETER)
+    volume = n_beads * bead_volume(bead_diameter())
     return (volume / (2 * math.pi * packing * aspect_ratio)) ** (1 / 3)
 
 
@@ -118,7 +133,7 @@ PRESETS = {
 
 def stable_time_step(kn: float) -> float:
     """dt = 0.2*sqrt(m/(2 k_n)) for the model's bead, to two digits (s)."""
-    mass = DENSITY * bead_volume(DIAMETER)
+    mass = bead_density() * bead_volume(bead_diameter())
     return float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
 
 
@@ -177,9 +192,9 @@ class HeapCase:
         if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
             raise UserError(f"--aspect-ratio H/D must be a positive number, got "
                             f"{self.aspect_ratio}")
-        radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * DIAMETER / 2
+        radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * bead_diameter() / 2
         if radius < narrowest:
-            largest = (self.n_beads * bead_volume(DIAMETER)
+            largest = (self.n_beads * bead_volume(bead_diameter())
                        / (2 * math.pi * settled_packing(self.chain_length, narrowest)
                           * narrowest**3))
             raise UserError(
@@ -260,24 +275,25 @@ def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> fl
 def prepare(case: HeapCase, run_dir: Path) -> dict:
     """Build the chains, write chains.data and the wall meshes; return the deck's variables."""
     p = case.preset
+    d0 = bead_diameter()
     radius = container_radius(case)
-    volume = case.n_chains * case.chain_length * bead_volume(DIAMETER)
-    build_height = volume / (LOOSEST_GROWTH * math.pi * radius**2) + 4 * DIAMETER
+    volume = case.n_chains * case.chain_length * bead_volume(d0)
+    build_height = volume / (LOOSEST_GROWTH * math.pi * radius**2) + 4 * d0
     try:
         chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
-                              diameter=DIAMETER, density=DENSITY, packing=BUILD_PACKING,
+                              diameter=d0, density=bead_density(), packing=BUILD_PACKING,
                               seed=case.seed)
     except UserError as error:
         if case.protocol == "lift":
             raise UserError(f"--aspect-ratio {case.aspect_ratio:g} (a tube of radius "
                             f"{1e3 * radius:.2f} mm): {error}") from None
         raise
-    tube_height = chains.fill_height + DIAMETER
+    tube_height = chains.fill_height + d0
     # The material settles to a bulk volume fraction of about 0.5. As a cone with a 15-degree
     # flank (flatter than any heap here) it would reach r15; the domain leaves room beyond it.
     bulk = volume / 0.5
     r15 = (3 * bulk / (math.pi * math.tan(math.radians(15)))) ** (1 / 3)
-    reach = 1.5 * max(radius, r15) + 5 * DIAMETER
+    reach = 1.5 * max(radius, r15) + 5 * d0
     variables = {"inputs": INPUTS, "settings": INPUTS / "model.settings",
                  "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
                  "dump_time": p.dump_time, "restart_time": p.dump_time}
@@ -296,7 +312,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                          settle_kn=settle.kn, settle_dt=settle.dt,
                          max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
                          max_rest_time=p.max_rest_time)
-        z_range = (-0.005, 2 * tube_height + 2 * DIAMETER)
+        z_range = (-0.005, 2 * tube_height + 2 * d0)
         max_steps = (p.max_settle_time / settle.dt
                      + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
     else:
@@ -307,7 +323,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         # The orifice must clear the heap: a cone of the bulk volume with a 60-degree flank
         # (steeper than any heap here) is this high.
         r60 = (3 * bulk / (math.pi * math.tan(math.radians(60)))) ** (1 / 3)
-        funnel_bottom = r60 * math.tan(math.radians(60)) + 4 * DIAMETER
+        funnel_bottom = r60 * math.tan(math.radians(60)) + 4 * d0
         funnel_top = funnel_bottom + (radius - orifice) * math.tan(math.radians(60))
         chains.positions[..., 2] += funnel_top
         hopper_top = funnel_top + tube_height
@@ -316,11 +332,11 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         meshes.write_stl(run_dir / "funnel.stl",
                          meshes.frustum(orifice, radius, funnel_bottom, funnel_top), "funnel")
         meshes.write_stl(run_dir / "disk.stl", meshes.disk(2.0 * radius, 0.0), "disk")
-        catch_z = -4 * DIAMETER
+        catch_z = -4 * d0
         variables.update(hopper_mesh="hopper.stl", funnel_mesh="funnel.stl",
                          disk_mesh="disk.stl", catch_z=catch_z,
                          max_pour_time=p.max_settle_time + p.max_rest_time + 0.5)
-        z_range = (catch_z - DIAMETER, hopper_top + 2 * DIAMETER)
+        z_range = (catch_z - d0, hopper_top + 2 * d0)
         max_steps = (p.max_settle_time + p.max_rest_time + 0.5) / p.dt
     domain = [[-reach, reach], [-reach, reach], list(z_range)]
     write_data_file(chains, run_dir / "chains.data", domain=domain)
@@ -558,7 +574,7 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)
         radius = float(prepared["variables"]["cylinder_radius"])
         measurement["settled_aspect_ratio"] = settled["settled_aspect_ratio"]
-        measurement["settled_packing"] = (case.n_beads * bead_volume(DIAMETER)
+        measurement["settled_packing"] = (case.n_beads * bead_volume(bead_diameter())
                                           / (math.pi * radius**2 * settled["settled_height_m"]))
     from flexchain_tools.paraview import write_run_paraview   # vtk only when it is needed
     write_run_paraview(out_dir)   # chains.pvd and vtp/: the chains for ParaView
