@@ -6,11 +6,15 @@ that checkout's package, decks and build/liggghts, in a fresh folder. Prints one
 medians per checkout. The machine must be otherwise idle.
 
     .venv/bin/python benchmarks/heap_ab.py --a ../baseline --b . --repeats 2 \
-        --out runs/ab-default -- --preset default --chain-length 12 --mu 0.3 --np 2
+        --b-options "--aspect-ratio 1.014" --out runs/ab-default \
+        -- --preset default --chain-length 12 --mu 0.3 --np 2
+
+(--a-options / --b-options add options for one checkout only, e.g. one that the other lacks.)
 """
 import argparse
 import json
 import os
+import shlex
 import subprocess
 import sys
 import time
@@ -43,6 +47,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--a", type=Path, required=True, help="first checkout")
     parser.add_argument("--b", type=Path, required=True, help="second checkout")
+    parser.add_argument("--a-options", default="", help="options for the first checkout only")
+    parser.add_argument("--b-options", default="", help="options for the second checkout only")
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("options", nargs=argparse.REMAINDER,
@@ -50,12 +56,13 @@ def main():
     args = parser.parse_args()
     options = [o for o in args.options if o != "--"]
     args.out.mkdir(parents=True, exist_ok=False)
-    checkouts = [args.a.resolve(), args.b.resolve()]
+    checkouts = {"A": (args.a.resolve(), shlex.split(args.a_options)),
+                 "B": (args.b.resolve(), shlex.split(args.b_options))}
     rows = []
     for repeat in range(args.repeats):
-        order = checkouts if repeat % 2 == 0 else checkouts[::-1]
-        for label, checkout in zip("AB" if repeat % 2 == 0 else "BA", order):
-            row = run_once(checkout, options, args.out / f"{label}{repeat}")
+        for label in ("AB" if repeat % 2 == 0 else "BA"):
+            checkout, extra = checkouts[label]
+            row = run_once(checkout, options + extra, args.out / f"{label}{repeat}")
             rows.append({"run": f"{label}{repeat}", **row})
             print(json.dumps(rows[-1]), flush=True)
     table = pd.DataFrame(rows)
