@@ -1,4 +1,4 @@
-"""heap_plot writes the heap picture without choosing a matplotlib backend for its caller."""
+"""The tools write their figures without choosing a matplotlib backend for their caller."""
 import subprocess
 import sys
 import textwrap
@@ -12,6 +12,13 @@ PROGRAM = textwrap.dedent("""
     sys.path[:0] = [{scripts!r}, {tests!r}]
     from flexchain_tools.heap_plot import plot_heap
     from flexchain_tools.repose import measure_heap
+    # every module that draws (analysis_plot chose Agg when it was imported)
+    import flexchain_tools.analysis_plot, flexchain_tools.calibrate, flexchain_tools.sweep
+    import flexchain_tools.transition
+    from flexchain_tools.figures import new_figure, save_png
+    figure, axes = new_figure()
+    axes.plot([0, 1], [1, 0])
+    save_png(figure, {png!r} + ".line.png")
     from repose_reference import cone
     frame = cone(30, 0.03, seed=1)
     plot_heap(frame, measure_heap(frame), {png!r}, title="a cone of 30 deg")

@@ -1,25 +1,19 @@
 """The plots of `analyse`: histograms of one snapshot and time series against the run's phases."""
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from flexchain_tools.atomic import atomic_path  # noqa: E402
+from flexchain_tools.figures import new_figure, save_png
 
 
 def _save(figure, path):
     figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, format="png", dpi=110)
-    plt.close(figure)
+    save_png(figure, path, dpi=110)
 
 
 def plot_histograms(stats, settings, path):
     """Gaps (with 0 and l0 marked), tensions, flex angles (theta0 marked) and the coordination
     numbers per bead, of one SnapshotStatistics."""
     l0, theta0 = float(settings["l0"]), float(settings["theta0"])
-    figure, ((gaps, tensions), (angles, coordination)) = plt.subplots(2, 2, figsize=(10, 7.5))
+    figure, ((gaps, tensions), (angles, coordination)) = new_figure(2, 2, figsize=(10, 7.5))
     links = stats.links
     if len(links):
         gaps.hist(links["gap_m"] * 1e3, bins=60, color="tab:blue")
@@ -58,7 +52,7 @@ def plot_histograms(stats, settings, path):
 def plot_time_series(summary, phases, dt, path):
     """Coordination, link states and angles at the stop, and the core packing fraction against
     time, with a line where each phase of the log begins (at start_step * dt)."""
-    figure, (coordination, states, packing) = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    figure, (coordination, states, packing) = new_figure(3, 1, figsize=(8, 9), sharex=True)
     t = summary["time_s"]
     for column, label in (("z_mean", "Z"), ("z_nc_mean", "Z_nc"),
                           ("z_nc_same_chain_mean", "Z_nc same chain"),

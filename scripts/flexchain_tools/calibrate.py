@@ -181,13 +181,9 @@ def _result(c: Calibration, status, message, bracket) -> dict:
 def plot_calibration(calibration: dict, path):
     """calibration.png: the mean angle +- standard error against mu for each chain length, the
     targets (dashed) and the calibrated mu +- its uncertainty (shaded)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexchain_tools.figures import new_figure, save_png   # matplotlib when it is needed
 
-    from flexchain_tools.atomic import atomic_path
-
-    figure, axes = plt.subplots(figsize=(5.5, 4))
+    figure, axes = new_figure()
     for i, (m, target) in enumerate(zip(calibration["chain_lengths"],
                                         calibration["target_angles_deg"])):
         rows = [(e["mu"], e["chain_lengths"][i]) for e in calibration["evaluations"]]
@@ -210,6 +206,4 @@ def plot_calibration(calibration: dict, path):
                       if calibration["mu_uncertainty"] is not None else ""), fontsize=10)
     axes.legend(fontsize=8)
     figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, format="png", dpi=120)
-    plt.close(figure)
+    save_png(figure, path)

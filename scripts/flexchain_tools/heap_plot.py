@@ -1,17 +1,13 @@
-"""The picture of a measured heap: a side view coloured by chain and the fitted surface profile.
-
-The figure is a matplotlib Figure of its own, not one of pyplot's: writing it needs no GUI and
-chooses no backend, so importing this module leaves a notebook's or a script's backend alone.
-"""
+"""The picture of a measured heap: a side view coloured by chain and the fitted surface profile
+(a Figure of flexchain_tools.figures: no backend chosen, a notebook's is left alone)."""
 import math
 import textwrap
 
 import matplotlib
 import numpy as np
 from matplotlib.collections import EllipseCollection
-from matplotlib.figure import Figure
 
-from flexchain_tools.atomic import atomic_path
+from flexchain_tools.figures import new_figure, save_png
 from flexchain_tools.repose import PILE
 
 
@@ -20,8 +16,7 @@ def plot_heap(frame, measurement, path, title=None):
     coloured by molecule, i.e. by chain) with the mean fitted flanks; right, the surface profile
     of every sector with its fitted line (grey points lie outside the fitted flank)."""
     m = measurement
-    fig = Figure(figsize=(12, 4.8))
-    side, prof = fig.subplots(1, 2, width_ratios=[1.6, 1])
+    fig, (side, prof) = new_figure(1, 2, figsize=(12, 4.8), width_ratios=[1.6, 1])
     x = (frame["x"].to_numpy(float) - m.centre[0]) * 1e3
     z = (frame["z"].to_numpy(float) - m.base_z) * 1e3
     colour_by = "mol" if "mol" in frame.columns else ("type" if "type" in frame.columns else None)
@@ -81,5 +76,4 @@ def plot_heap(frame, measurement, path, title=None):
     headline = "\n".join(textwrap.wrap(headline, 150))
     fig.suptitle(f"{title}\n{headline}" if title else headline, fontsize=10)
     fig.tight_layout()
-    with atomic_path(path) as temporary:
-        fig.savefig(temporary, format="png", dpi=90)
+    save_png(fig, path, dpi=90)

@@ -135,11 +135,9 @@ def draw_sweep_plots(results: pd.DataFrame, out_dir) -> list:
 
 
 def _plot_angle_against(aggregates, x, path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexchain_tools.figures import new_figure, save_png   # matplotlib when it is needed
 
-    figure, axes = plt.subplots(figsize=(5.5, 4))
+    figure, axes = new_figure()
     piles = aggregates[aggregates["regime"] == PILE]
     curves = [c for c in varied(aggregates) if c != x]
     groups = piles.groupby(curves, dropna=False) if curves else [((), piles)]
@@ -162,7 +160,5 @@ def _plot_angle_against(aggregates, x, path) -> Path:
     if curves and not piles.empty:
         axes.legend(fontsize=8)
     figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, format="png", dpi=120)
-    plt.close(figure)
+    save_png(figure, path)
     return path

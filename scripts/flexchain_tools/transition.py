@@ -78,11 +78,9 @@ def plot_transition(table: pd.DataFrame, critical: dict, path):
     """The height ratio of every replica against the H/D its settle reached, one colour per M
     (filled: piles, open: other regimes), the mean per aspect ratio joined, and the critical
     aspect ratio as a dotted line."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from flexchain_tools.figures import new_figure, save_png   # matplotlib when it is needed
 
-    figure, axes = plt.subplots(figsize=(5.5, 4))
+    figure, axes = new_figure()
     for i, (m, rows) in enumerate(table.groupby("chain_length")):
         colour = f"C{i}"
         piles = rows["regime"] == PILE
@@ -105,6 +103,4 @@ def plot_transition(table: pd.DataFrame, critical: dict, path):
     if not table.empty:
         axes.legend(fontsize=8)
     figure.tight_layout()
-    with atomic_path(path) as temporary:
-        figure.savefig(temporary, format="png", dpi=120)
-    plt.close(figure)
+    save_png(figure, path)
