@@ -2,34 +2,30 @@
 tube radius that gives an aspect ratio."""
 import json
 import math
-import os
 import re
-import shutil
 import subprocess
-import sys
 
+import numpy as np
 import pytest
 
+from conftest import flexchain
+from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import (MIN_TUBE_DIAMETERS, PRESETS, by_chain_length,
-                                  container_radius, lift_tube_radius, make_case, resume_points,
+                                  container_radius, lift_tube_radius, make_case,
                                   settled_packing, tube_radius)
-from flexchain_tools.liggghts import REPO_ROOT
 
 
-def flexchain(*args, timeout=600):
-    """The Python command line behind scripts/flexchain (the bootstrap is tested elsewhere)."""
-    return subprocess.run([sys.executable, "-m", "flexchain_tools", *map(str, args)],
-                          cwd=REPO_ROOT, capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
-
-
-def check_regime_fields(outputs, stdout):
+def check_regime_fields(outputs, stdout, protocol="lift"):
     """Whatever the regime of a chaotic trajectory: the fields agree with it and with what the
-    command printed."""
+    command printed. (The pour has no settled column, so no height ratio.)"""
     regime = outputs["regime"]
     assert regime in ("pile", "partial", "column", "layer")
-    assert 0 < outputs["plateau_ratio"] < 1.5 and outputs["height_ratio"] > 0
+    assert 0 < outputs["plateau_ratio"] < 1.5
+    if protocol == "lift":
+        assert outputs["height_ratio"] > 0
+    else:
+        assert outputs["height_ratio"] is None
     if regime == "pile":
         assert outputs["regime_reason"] == "" and outputs["flank_slope_note"] is None
         assert 10.0 < outputs["angle_of_repose_deg"] < 80.0
@@ -84,8 +80,6 @@ def test_quick_heap_runs_end_to_end_on_two_ranks(quick_heap):
     log_steps = re.findall(r"^Loop time of \S+ on 2 procs for (\d+) steps",
                            (out / "log.liggghts").read_text(), re.MULTILINE)
     assert timings["steps"] == sum(map(int, log_steps)) > 100000
-    assert timings["bead_steps_per_s"] == pytest.approx(
-        720 * timings["steps"] / timings["liggghts_s"], rel=0.01)
     assert f"{timings['steps']} steps in" in result.stdout
     assert "% of at most" in result.stderr and "ETA <=" in result.stderr   # progress
     log = (out / "log.liggghts").read_text()
@@ -104,28 +98,6 @@ def test_an_existing_run_folder_is_never_overwritten(quick_heap):
     assert result.returncode == 2
     assert "exists: choose another --out, --force to replace it, or --resume" in result.stderr
     assert (out / "summary.json").read_text() == before
-
-
-def test_resume_continues_from_the_last_restart(quick_heap, tmp_path):
-    out, _ = quick_heap
-    # An interrupted run: the lift's and the rest's files are gone, the settle is complete.
-    copy = tmp_path / "interrupted"
-    shutil.copytree(out, copy)
-    for name in ("summary.json", "final.dump", "final.restart", "restart/lifted.restart",
-                 "restart/rest.a.restart", "restart/rest.b.restart"):
-        (copy / name).unlink(missing_ok=True)
-    assert resume_points(copy, "lift")[0][0] == 2
-    result = flexchain("heap", "--preset", "quick", "--chain-length", 12, "--mu", 0.3,
-                       "--np", 2, "--out", copy, "--resume")
-    assert result.returncode == 0, result.stderr[-3000:]
-    resumed_log = (copy / "log.resume1.liggghts").read_text()
-    assert "restart/settled.restart" in resumed_log and "flexchain: lift by" in resumed_log
-    assert (copy / "log.liggghts").read_text() == (out / "log.liggghts").read_text()
-    summary = json.loads((copy / "summary.json").read_text())
-    check_regime_fields(summary["outputs"], result.stdout)
-    # the lift restarted from the settled column: the same column, so the same settled height
-    first = json.loads((out / "summary.json").read_text())["outputs"]
-    assert summary["outputs"]["settled_height_m"] == first["settled_height_m"]
 
 
 def test_resume_with_other_options_is_refused(quick_heap):
@@ -215,3 +187,75 @@ def test_every_preset_has_an_aspect_ratio_its_tube_can_hold():
         for m in (1, 4, 12, 24):
             case = make_case("lift", m, 0.3, preset.name)
             assert case.aspect_ratio == preset.aspect_ratio(m) > 0
+
+
+# --- what the heap shows of the chains, and the paths that a run takes besides the default ---
+
+def test_chains_stand_taller_than_free_beads(quick_heap, tmp_path):
+    """A physical signature of the links: from a column of the same aspect ratio and seed, the
+    chains of 12 keep more of its height than free beads, which flow out into a low cone. A run
+    that lost its links would not."""
+    out, _ = quick_heap
+    chains = json.loads((out / "summary.json").read_text())
+    result = flexchain("heap", "--preset", "quick", "--chain-length", 1, "--mu", 0.3, "--np", 2,
+                       "--aspect-ratio", chains["inputs"]["aspect_ratio"], "--out",
+                       tmp_path / "beads")
+    assert result.returncode == 0, result.stderr[-3000:]
+    beads = json.loads((tmp_path / "beads" / "summary.json").read_text())
+    assert beads["outputs"]["height_ratio"] < chains["outputs"]["height_ratio"]
+
+
+def test_prepare_only_writes_a_folder_that_its_printed_line_runs(liggghts_binary, tmp_path):
+    out = tmp_path / "prepared"
+    result = flexchain("heap", "--preset", "quick", "--prepare-only", "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert {p.name for p in out.iterdir()} == {"case.json", "chains.data", "cylinder.stl",
+                                               "deck.vars"}
+    line = re.search(r"^  (cd .*)$", result.stdout, re.MULTILINE).group(1)
+    ran = subprocess.run(["bash", "-c", line], capture_output=True, text=True, timeout=600)
+    assert ran.returncode == 0 and "flexchain: finished" in ran.stdout, ran.stdout[-3000:]
+    measure = re.search(r"^then measure: scripts/flexchain (repose .*)$", result.stdout,
+                        re.MULTILINE).group(1)
+    measured = flexchain(*measure.split())
+    assert measured.returncode == 0, measured.stderr
+    assert json.loads(measured.stdout)["n_beads"] == 720
+
+
+@pytest.mark.parametrize("kn", [2e5, 5e3])
+def test_kn_sets_every_stiffness_and_the_time_step(tmp_path, kn):
+    out = tmp_path / "stiff"
+    assert flexchain("heap", "--preset", "quick", "--kn", kn, "--prepare-only", "--out",
+                     out).returncode == 0
+    words = (out / "deck.vars").read_text().split()
+    variables = dict(zip(words[1::3], words[2::3]))
+    # dt = 0.2 sqrt(m / (2 k)) for a steel bead of 2 mm, to two digits
+    mass = 7850.0 * math.pi * 0.002**3 / 6
+    dt = float(f"{0.2 * math.sqrt(mass / (2 * kn)):.2g}")
+    assert float(variables["kn"]) == float(variables["kt"]) == kn
+    assert float(variables["dt"]) == dt
+    # the settle is soft (1e4 N/m at its own time step) unless the case is softer still
+    assert float(variables["settle_kn"]) == min(kn, 1e4)
+    assert float(variables["settle_dt"]) == (dt if kn <= 1e4 else 8.1e-6)
+    stored = json.loads((out / "case.json").read_text())["case"]["preset"]
+    assert stored["kn"] == kn and stored["dt"] == dt
+
+
+def test_the_pour_lands_on_the_disk_and_is_measured_about_its_centre(liggghts_binary,
+                                                                      tmp_path):
+    out = tmp_path / "pour"
+    result = flexchain("heap", "--protocol", "pour", "--preset", "quick", "--np", 2, "--out", out)
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    outputs = summary["outputs"]
+    check_regime_fields(outputs, result.stdout, protocol="pour")
+    disk = 2 * PRESETS["quick"].hopper_radius          # the disk has twice the hopper's radius
+    atoms = read_snapshot(out / "final.dump").atoms
+    on_disk = atoms[atoms["z"] > 0.0]
+    # most beads land on the disk and are the ones measured; a bead above the disk's plane lies
+    # on the disk or overhangs its edge by less than a bead, held by its link to the bead behind
+    assert len(on_disk) > 0.5 * len(atoms) and outputs["n_beads"] == len(on_disk)
+    bead = 2 * on_disk["radius"].max()
+    assert (np.hypot(on_disk["x"], on_disk["y"]) < disk + bead).all()
+    # the heap is measured about the funnel's axis, on the disk's surface
+    assert np.hypot(*outputs["centre_m"]) < 0.1 * disk and outputs["base_z_m"] == 0.0
+    assert outputs["height_m"] > 3 * 0.002

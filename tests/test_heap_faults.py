@@ -74,8 +74,10 @@ def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tm
     assert "flexchain: lift written" not in log, "the lift was over before the kill"
     assert not (out / "summary.json").exists()
     assert resume_points(out, "lift")[0] == (2, out / "restart" / "settled.restart")
+    log = (out / "log.liggghts").read_text()
     resumed, _ = run_heap(out, "--resume")
-    assert (out / "log.resume1.liggghts").is_file()
+    assert "flexchain: lift by" in (out / "log.resume1.liggghts").read_text()
+    assert (out / "log.liggghts").read_text() == log        # new output goes to new files
     _, summary = uninterrupted
     assert the_heap(resumed) == the_heap(summary)
     assert resumed["timings"]["steps"] < summary["timings"]["steps"]   # no settle again

@@ -341,7 +341,8 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     domain = [[-reach, reach], [-reach, reach], list(z_range)]
     write_data_file(chains, run_dir / "chains.data", domain=domain)
     return {"variables": {k: str(v) for k, v in variables.items()},
-            "max_steps": int(max_steps), "n_beads": chains.n_beads}
+            "max_steps": int(max_steps), "n_beads": chains.n_beads,
+            "fill_packing": round(chains.packing, 4)}   # the builder's loose fill
 
 
 # --- running ----------------------------------------------------------------------------------

@@ -5,7 +5,7 @@ from pathlib import Path
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import (INPUTS, PRESETS, PROTOCOLS, case_name, create_run_folder,
                                   make_case, run_heap)
-from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT
+from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
 from flexchain_tools.replicas import run_replicas
 from flexchain_tools.repose import PILE
 
@@ -108,9 +108,10 @@ def run(args, extra):
         if args.replicas != 1:
             raise UserError("--prepare-only prepares one run folder: leave out --replicas")
         create_run_folder(case, out, force=args.force)
+        launcher = " ".join(mpirun_prefix(args.nprocs) + [str(LIGGGHTS_BINARY)])
         print(f"prepared {out}; run it with:")
-        print(f"  cd {out} && mpirun -np {args.nprocs} {LIGGGHTS_BINARY} "
-              f"-in {INPUTS / f'in.heap_{args.protocol}'} $(cat deck.vars)")
+        print(f"  cd {out} && {launcher} -in {INPUTS / f'in.heap_{args.protocol}'} "
+              "$(cat deck.vars)")
         print(f"then measure: scripts/flexchain repose {out / 'final.dump'}")
         return 0
     if args.replicas == 1:
