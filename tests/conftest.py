@@ -60,11 +60,12 @@ def flexchain(*args, timeout=600):
 
 @pytest.fixture(scope="session")
 def quick_run(liggghts_binary, tmp_path_factory):
-    """A complete run folder of `heap --preset quick --chain-length 12 --mu 0.3 --np 2`, run once
-    per session (about a minute). Tests read it; one that changes files works on a copy."""
+    """A complete run folder of `heap --protocol lift --preset quick --chain-length 12 --mu 0.3
+    --np 2`, run once per session (about a minute). Tests read it; one that changes files works
+    on a copy."""
     out = tmp_path_factory.mktemp("quick_run") / "heap-lift-M12-mu0.3-quick"
-    result = flexchain("heap", "--preset", "quick", "--chain-length", 12, "--mu", 0.3,
-                       "--np", 2, "--out", out, timeout=900)
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--chain-length", 12,
+                       "--mu", 0.3, "--np", 2, "--out", out, timeout=900)
     if result.returncode != 0:
         pytest.fail(f"the quick heap run failed (exit {result.returncode}):\n"
                     f"{result.stderr[-3000:]}")

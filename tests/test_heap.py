@@ -12,7 +12,7 @@ from conftest import flexchain
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import (MIN_TUBE_DIAMETERS, PRESETS, by_chain_length,
-                                  container_radius, lift_tube_radius, make_case,
+                                  container_radius, hopper_radius, lift_tube_radius, make_case,
                                   settled_packing, tube_radius)
 
 
@@ -43,7 +43,8 @@ def check_regime_fields(outputs, stdout, protocol="lift"):
 @pytest.fixture(scope="module")
 def quick_heap(liggghts_binary, tmp_path_factory):
     out = tmp_path_factory.mktemp("heap") / "quick"
-    result = flexchain("heap", "--preset", "quick", "--chain-length", 12, "--mu", 0.3,
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--chain-length", 12,
+                       "--mu", 0.3,
                        "--np", 2, "--out", out)
     assert result.returncode == 0, result.stderr[-3000:]
     return out, result
@@ -94,7 +95,7 @@ def test_quick_heap_runs_end_to_end_on_two_ranks(quick_heap):
 def test_an_existing_run_folder_is_never_overwritten(quick_heap):
     out, _ = quick_heap
     before = (out / "summary.json").read_text()
-    result = flexchain("heap", "--preset", "quick", "--out", out)
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--out", out)
     assert result.returncode == 2
     assert "exists: choose another --out, --force to replace it, or --resume" in result.stderr
     assert (out / "summary.json").read_text() == before
@@ -104,8 +105,8 @@ def test_resume_with_other_options_is_refused(quick_heap):
     out, _ = quick_heap
     (out / "summary.json").rename(out / "summary.json.kept")
     try:
-        result = flexchain("heap", "--preset", "quick", "--chain-length", 4, "--out", out,
-                           "--resume")
+        result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--chain-length", 4,
+                           "--out", out, "--resume")
     finally:
         (out / "summary.json.kept").rename(out / "summary.json")
     assert result.returncode == 2
@@ -127,14 +128,15 @@ def test_resume_with_other_options_is_refused(quick_heap):
     (["--replicas", 2, "--prepare-only"], "--prepare-only prepares one run folder"),
 ])
 def test_bad_heap_options_are_clear_errors(tmp_path, args, message):
-    result = flexchain("heap", "--preset", "quick", "--out", tmp_path / "run", *args)
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--out", tmp_path / "run",
+                       *args)
     assert result.returncode == 2
     assert message in result.stderr
 
 
 def test_bad_options_name_the_command_in_one_line(tmp_path):
-    result = flexchain("heap", "--preset", "quick", "--out", tmp_path / "run", "--aspect-ratio",
-                       30)
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--out", tmp_path / "run",
+                       "--aspect-ratio", 30)
     assert result.stderr.startswith("flexchain heap: error: --aspect-ratio 30 with 720 beads")
     assert result.stderr.count("\n") == 1 and not (tmp_path / "run").exists()
 
@@ -197,9 +199,9 @@ def test_chains_stand_taller_than_free_beads(quick_heap, tmp_path):
     that lost its links would not."""
     out, _ = quick_heap
     chains = json.loads((out / "summary.json").read_text())
-    result = flexchain("heap", "--preset", "quick", "--chain-length", 1, "--mu", 0.3, "--np", 2,
-                       "--aspect-ratio", chains["inputs"]["aspect_ratio"], "--out",
-                       tmp_path / "beads")
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--chain-length", 1,
+                       "--mu", 0.3, "--np", 2, "--aspect-ratio", chains["inputs"]["aspect_ratio"],
+                       "--out", tmp_path / "beads")
     assert result.returncode == 0, result.stderr[-3000:]
     beads = json.loads((tmp_path / "beads" / "summary.json").read_text())
     assert beads["outputs"]["height_ratio"] < chains["outputs"]["height_ratio"]
@@ -207,7 +209,8 @@ def test_chains_stand_taller_than_free_beads(quick_heap, tmp_path):
 
 def test_prepare_only_writes_a_folder_that_its_printed_line_runs(liggghts_binary, tmp_path):
     out = tmp_path / "prepared"
-    result = flexchain("heap", "--preset", "quick", "--prepare-only", "--out", out)
+    result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--prepare-only",
+                       "--out", out)
     assert result.returncode == 0, result.stderr
     assert {p.name for p in out.iterdir()} == {"case.json", "chains.data", "cylinder.stl",
                                                "deck.vars"}
@@ -224,8 +227,8 @@ def test_prepare_only_writes_a_folder_that_its_printed_line_runs(liggghts_binary
 @pytest.mark.parametrize("kn", [2e5, 5e3])
 def test_kn_sets_every_stiffness_and_the_time_step(tmp_path, kn):
     out = tmp_path / "stiff"
-    assert flexchain("heap", "--preset", "quick", "--kn", kn, "--prepare-only", "--out",
-                     out).returncode == 0
+    assert flexchain("heap", "--protocol", "lift", "--preset", "quick", "--kn", kn,
+                     "--prepare-only", "--out", out).returncode == 0
     words = (out / "deck.vars").read_text().split()
     variables = dict(zip(words[1::3], words[2::3]))
     # dt = 0.2 sqrt(m / (2 k)) for a steel bead of 2 mm, to two digits
@@ -248,7 +251,7 @@ def test_the_pour_lands_on_the_disk_and_is_measured_about_its_centre(liggghts_bi
     summary = json.loads((out / "summary.json").read_text())
     outputs = summary["outputs"]
     check_regime_fields(outputs, result.stdout, protocol="pour")
-    disk = 2 * PRESETS["quick"].hopper_radius          # the disk has twice the hopper's radius
+    disk = 2 * hopper_radius(720)                       # the disk has twice the hopper's radius
     atoms = read_snapshot(out / "final.dump").atoms
     on_disk = atoms[atoms["z"] > 0.0]
     # most beads land on the disk and are the ones measured; a bead above the disk's plane lies

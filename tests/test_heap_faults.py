@@ -17,7 +17,7 @@ import pytest
 from flexchain_tools.heap import resume_points
 from flexchain_tools.liggghts import REPO_ROOT
 
-CASE = ["--preset", "quick", "--chain-length", 12, "--mu", 0.3, "--np", 2]
+CASE = ["--protocol", "lift", "--preset", "quick", "--chain-length", 12, "--mu", 0.3, "--np", 2]
 
 
 def heap_command(out, *extra):

@@ -35,7 +35,8 @@ def fake(monkeypatch):
 
 
 def sweep(out, *options):
-    return main(["sweep", "--preset", "quick", "--out", str(out), *map(str, options)])
+    return main(["sweep", "--protocol", "lift", "--preset", "quick", "--out", str(out),
+                 *map(str, options)])
 
 
 def test_sweep_runs_the_grid_with_replicas_and_collects_them(tmp_path, fake, capsys):
@@ -62,8 +63,8 @@ def test_sweep_runs_the_grid_with_replicas_and_collects_them(tmp_path, fake, cap
     assert png.startswith(b"\x89PNG") and len(png) > 5000
     assert (out / "repose_vs_mu.png").is_file()
     assert (out / "command.txt").read_text() == (
-        f"scripts/flexchain sweep --preset quick --out {out} --chain-length 1 12 24 "
-        "--mu 0.3 0.5\n")
+        f"scripts/flexchain sweep --protocol lift --preset quick --out {out} "
+        "--chain-length 1 12 24 --mu 0.3 0.5\n")
     assert "lift-M12-mu0.5-quick" in {p.name for p in out.iterdir()}
 
 
@@ -128,7 +129,7 @@ def test_the_grid_is_the_product_of_every_list(tmp_path, fake):
 def test_each_case_has_its_own_folder_name():
     base = make_case("lift", 12, 0.3, "default")
     assert case_dir("s", base).name == "lift-M12-mu0.3-default"
-    changed = [make_case("lift", 12, 0.3, "default", beads=4800),
+    changed = [make_case("lift", 12, 0.3, "default", beads=9600),
                make_case("lift", 12, 0.3, "default", lift_speed=0.016),
                make_case("lift", 12, 0.3, "default", kn=1e6),
                make_case("lift", 12, 0.3, "default", aspect_ratio=5),
@@ -137,7 +138,7 @@ def test_each_case_has_its_own_folder_name():
                make_case("pour", 12, 0.3, "default")]
     names = [case_dir("s", c).name for c in [base, *changed]]
     assert len(set(names)) == len(names)
-    assert names[1:5] == ["lift-M12-mu0.3-default-N4800", "lift-M12-mu0.3-default-v0.016",
+    assert names[1:5] == ["lift-M12-mu0.3-default-N9600", "lift-M12-mu0.3-default-v0.016",
                           "lift-M12-mu0.3-default-kn1e+06", "lift-M12-mu0.3-default-ar5"]
 
 

@@ -70,12 +70,12 @@ def test_validation_plots_redraws_every_study_from_its_raw_results(tmp_path, mon
     studies = tmp_path / "validation"
     assert main(["transition", "--preset", "quick", "--chain-length", "12", "--aspect-ratio",
                  "1", "2", "3", "--out", str(studies / "transition")]) == 0
-    assert main(["sweep", "--preset", "quick", "--chain-length", "1", "--beads", "720", "1440",
-                 "--replicas", "2", "--out", str(studies / "beads")]) == 0
+    assert main(["sweep", "--protocol", "lift", "--preset", "quick", "--chain-length", "1",
+                 "--beads", "720", "1440", "--replicas", "2", "--out", str(studies / "beads")]) == 0
     monkeypatch.setattr(replicas, "run_heap", FakeHeaps(
         lambda case: {"regime": "pile", "angle": 20.0 + 30.0 * case.mu + case.seed}))
-    assert main(["calibrate", "--preset", "quick", "--chain-length", "1", "--target-angle",
-                 "26", "--out", str(studies / "calibration")]) == 0
+    assert main(["calibrate", "--protocol", "lift", "--preset", "quick", "--chain-length", "1",
+                 "--target-angle", "26", "--out", str(studies / "calibration")]) == 0
     # keep only what docs/validation keeps: the raw results and command.txt
     for study in studies.iterdir():
         for path in study.iterdir():

@@ -35,6 +35,9 @@ from flexchain_tools.run_log import failure, run_loops
 
 INPUTS = REPO_ROOT / "inputs"
 PROTOCOLS = ("lift", "pour")
+# The pour forms a cone at every chain length. A lifted column of chains of 12 beads slumps up to
+# H/D 4 and topples to one side at H/D 8 (sector spread 18-20 deg), see docs/validation.md.
+DEFAULT_PROTOCOL = "pour"
 
 
 @functools.lru_cache(maxsize=None)
@@ -106,7 +109,6 @@ class Preset:
     name: str
     n_beads: int
     aspect_ratios: tuple      # lift: the settled column's H/D by chain length, ((M, H/D), ...)
-    hopper_radius: float      # pour: the hopper (m)
     kn: float                 # contact stiffness k_n = k_s, also the link's k_nt2 and k_c (N/m)
     dt: float                 # (s)
     lift_speed: float         # (m/s)
@@ -120,13 +122,13 @@ class Preset:
 
 PRESETS = {
     "quick": Preset("quick", n_beads=720, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
-                    hopper_radius=0.009, kn=1e5, dt=2.5e-6, lift_speed=0.15,
+                    kn=1e5, dt=2.5e-6, lift_speed=0.15,
                     max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
-    "default": Preset("default", n_beads=2400, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
-                      hopper_radius=0.015, kn=1e5, dt=2.5e-6, lift_speed=0.05,
+    "default": Preset("default", n_beads=4800, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
+                      kn=1e4, dt=8.1e-6, lift_speed=0.05,
                       max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
     "paper": Preset("paper", n_beads=40000, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
-                    hopper_radius=0.04, kn=1e6, dt=8e-7, lift_speed=0.02,
+                    kn=1e6, dt=8e-7, lift_speed=0.02,
                     max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
 }
 
@@ -254,10 +256,17 @@ def case_name(case: HeapCase, replicas: int = 1) -> str:
 
 
 def container_radius(case: HeapCase) -> float:
-    """The lift's tube (lift_tube_radius); the pour's hopper, from the preset."""
+    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius)."""
     if case.protocol == "pour":
-        return case.preset.hopper_radius
+        return hopper_radius(case.n_beads)
     return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
+
+
+def hopper_radius(n_beads: int) -> float:
+    """The pour's hopper radius R (m), 20 mm for 4,800 beads and growing as the heap's size,
+    N^(1/3): the disk (radius 2 R) then holds the heap at any bead count. On a disk that the
+    heap outgrows, the edge holds a steeper heap (docs/validation.md)."""
+    return 0.02 * (n_beads / 4800) ** (1 / 3)
 
 
 def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:
@@ -296,7 +305,8 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     reach = 1.5 * max(radius, r15) + 5 * d0
     variables = {"inputs": INPUTS, "settings": INPUTS / "model.settings",
                  "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
-                 "dump_time": p.dump_time, "restart_time": p.dump_time}
+                 "dump_time": p.dump_time, "restart_time": p.dump_time,
+                 "catch_radius": reach - d0}     # beads thrown outward stay in the domain
     if case.protocol == "lift":
         # The tube moves in the lift, where every triangle is moved and tested at every step:
         # rings up to 8 facet widths tall (smallest angle 7.1 deg, above the deck's curvature

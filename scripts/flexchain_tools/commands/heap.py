@@ -3,8 +3,8 @@ import json
 from pathlib import Path
 
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import (INPUTS, PRESETS, PROTOCOLS, case_name, create_run_folder,
-                                  make_case, run_heap)
+from flexchain_tools.heap import (DEFAULT_PROTOCOL, INPUTS, PRESETS, PROTOCOLS, case_name,
+                                  create_run_folder, make_case, run_heap)
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
 from flexchain_tools.replicas import run_replicas
 from flexchain_tools.repose import PILE
@@ -29,9 +29,10 @@ def add_case_options(parser, lists=(), without=()):
            help="beads per chain M (default 12)")
     option("mu", "--mu", type=float, default=0.3,
            help="friction coefficient mu_s = mu_r of beads and walls (default 0.3)")
-    parser.add_argument("--protocol", choices=PROTOCOLS, default="lift",
-                        help="lift: settle in a tube and lift it (default); "
-                             "pour: from a hopper onto a disk")
+    if "protocol" not in without:
+        parser.add_argument("--protocol", choices=PROTOCOLS, default=DEFAULT_PROTOCOL,
+                            help=f"pour: from a hopper through a funnel onto a disk; lift: "
+                                 f"settle in a tube and lift it (default {DEFAULT_PROTOCOL})")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (about a minute), default (a few thousand beads, minutes), "
                              "paper (the seed's stiffness, for a cluster); see docs/heaps.md")

@@ -27,14 +27,12 @@ def register(subparsers):
         "transition", help="the column-to-pile transition: regime against aspect ratio",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_sweep_options(parser, "transition", replicas=2,
-                      lists=("chain_length", "aspect_ratio"))
-    parser.set_defaults(func=run)
+                      lists=("chain_length", "aspect_ratio"), without=("protocol",))
+    parser.set_defaults(func=run, protocol="lift")    # only the lift has a settled column
 
 
 def run(args, extra):
     check_replicas(args.replicas)
-    if args.protocol != "lift":
-        raise UserError("transition runs the lift protocol: the pour has no settled column")
     if not args.aspect_ratio or len(args.aspect_ratio) < 2:
         raise UserError("--aspect-ratio needs at least 2 values to bracket a transition")
     cases = grid_cases(args)
