@@ -1,5 +1,6 @@
 """`flexchain analyse` and chain_statistics: against brute-force references on a real run, on
 synthetic chains and lattices of known packing, and its errors."""
+import json
 import math
 import re
 import shutil
@@ -207,7 +208,13 @@ def test_phases_come_from_the_log(quick_run):
     lift = int(re.search(r"^flexchain: lift by \S+ m in (\d+) steps", log, re.M).group(1))
     finished = int(re.search(r"^flexchain: finished at step (\d+)", log, re.M).group(1))
     phases = RunFolder.open(quick_run).phases()
-    assert phases.values.tolist() == [["lift", 0, lift], ["rest", lift, finished]]
+    # the lift ends when the tube has cleared the material, at most after its planned steps
+    lift_end = phases.values.tolist()[0][2]
+    assert 0 < lift_end <= lift
+    cleared = float(re.search(r"^flexchain: lift over after (\S+) m", log, re.M).group(1))
+    preset = json.loads((quick_run / "case.json").read_text())["case"]["preset"]
+    assert lift_end * preset["dt"] * preset["lift_speed"] == pytest.approx(cleared, rel=1e-9)
+    assert phases.values.tolist() == [["lift", 0, lift_end], ["rest", lift_end, finished]]
 
 
 def test_analyse_a_single_dump_and_the_final_state(quick_run, tmp_path):

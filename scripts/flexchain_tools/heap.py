@@ -141,7 +141,7 @@ def stable_time_step(kn: float) -> float:
 
 def with_stiffness(preset: Preset, kn: float) -> Preset:
     """The preset at another contact stiffness k_n = k_s (also the links' k_nt2 and k_c), with
-    the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the seed's bead."""
+    the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the model's bead."""
     if not (kn > 0 and math.isfinite(kn)):
         raise UserError(f"--kn must be a positive stiffness (N/m), got {kn}")
     return replace(preset, kn=kn, dt=stable_time_step(kn))

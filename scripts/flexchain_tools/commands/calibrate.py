@@ -13,7 +13,7 @@ from flexchain_tools.study import record_command
 from flexchain_tools.sweep import run_sweep, write_results
 
 DESCRIPTION = """\
-Calibrate mu = mu_s = mu_r, the seed's procedure (section 5): find the friction coefficient at
+Calibrate mu = mu_s = mu_r, the procedure of the model's source (section 5): find the friction coefficient at
 which the heaps' angle of repose, measured with replicas, matches the target angle of each
 chain length; with several chain lengths, one mu for all by least squares weighted by the
 standard errors. It brackets mu on --mu-range and refines it by regula falsi on the measured

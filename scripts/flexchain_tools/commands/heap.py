@@ -35,7 +35,7 @@ def add_case_options(parser, lists=(), without=()):
                                  f"settle in a tube and lift it (default {DEFAULT_PROTOCOL})")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (about a minute), default (a few thousand beads, minutes), "
-                             "paper (the seed's stiffness, for a cluster); see docs/heaps.md")
+                             "paper (the model's stiffness, for a cluster); see docs/heaps.md")
     option("beads", "--beads", type=int, metavar="N",
            help="number of beads instead of the preset's (whole chains: rounded down to a "
                 "multiple of M)")
