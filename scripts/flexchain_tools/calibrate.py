@@ -1,4 +1,5 @@
-"""Calibrating mu = mu_s = mu_r against measured angles of repose (section 5 of the model's source, docs/model.md).
+"""Calibrating mu = mu_s = mu_r against measured angles of repose (section 5 of the model's
+source, docs/model.md).
 
 The angle is measured with replicas at a friction coefficient by an evaluation function,
 evaluate(mu) -> [Estimate per chain length], that the command builds on sweep.run_sweep (each

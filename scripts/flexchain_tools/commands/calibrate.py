@@ -13,14 +13,14 @@ from flexchain_tools.study import record_command
 from flexchain_tools.sweep import run_sweep, write_results
 
 DESCRIPTION = """\
-Calibrate mu = mu_s = mu_r, the procedure of the model's source (section 5): find the friction coefficient at
-which the heaps' angle of repose, measured with replicas, matches the target angle of each
-chain length; with several chain lengths, one mu for all by least squares weighted by the
-standard errors. It brackets mu on --mu-range and refines it by regula falsi on the measured
-angle until the target lies within the uncertainty (see docs/validation.md). Each evaluation is
-a sweep case per chain length with --replicas seeds in --out: a second call with the same
-options continues where the first stopped. Writes calibration.json (mu, its uncertainty, every
-evaluation), calibration.png, results.csv and command.txt into --out.
+Calibrate mu = mu_s = mu_r by the procedure of the model's source (section 5): find the friction
+coefficient at which the heaps' angle of repose, measured with replicas, matches the target
+angle of each chain length; with several chain lengths, one mu for all by least squares weighted
+by the standard errors. It brackets mu on --mu-range and refines it by regula falsi on the
+measured angle until the target lies within the uncertainty (see docs/validation.md). Each
+evaluation is a sweep case per chain length with --replicas seeds in --out: a second call with
+the same options continues where the first stopped. Writes calibration.json (mu, its
+uncertainty, every evaluation), calibration.png, results.csv and command.txt into --out.
 
 examples:
   scripts/flexchain calibrate --chain-length 1 --target-angle 26
