@@ -22,7 +22,10 @@ from pathlib import Path
 
 def settle(repo: Path, out: Path, chain_length: int, preset: str, seed: int, nprocs: int) -> dict:
     sys.path.insert(0, str(repo / "scripts"))
-    from flexchain_tools.heap import INPUTS, PRESETS, HeapCase, create_run_folder
+    from flexchain_tools.checkout import INPUTS
+    from flexchain_tools.heap import create_run_folder
+    from flexchain_tools.heap_case import HeapCase
+    from flexchain_tools.presets import PRESETS
     from flexchain_tools.chain_builder import bead_volume
     from flexchain_tools.liggghts import liggghts_command
     from flexchain_tools.model_settings import read_model_settings

@@ -3,7 +3,7 @@ summary.json that a complete run would, with outputs from a given response, with
 import json
 from pathlib import Path
 
-from flexchain_tools.heap import case_record
+from flexchain_tools.heap_case import case_record
 from flexchain_tools.repose import PILE
 
 

@@ -11,9 +11,9 @@ import pytest
 from conftest import flexchain
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import (MIN_TUBE_DIAMETERS, PRESETS, by_chain_length,
-                                  container_radius, hopper_radius, lift_tube_radius, make_case,
-                                  settled_packing, tube_radius)
+from flexchain_tools.heap_case import (MIN_TUBE_DIAMETERS, container_radius, hopper_radius,
+                                       lift_tube_radius, make_case, settled_packing, tube_radius)
+from flexchain_tools.presets import PRESETS, by_chain_length
 
 
 def check_regime_fields(outputs, stdout, protocol="lift"):

@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from flexchain_tools.heap import resume_points
+from flexchain_tools.deck_runner import resume_points
 from flexchain_tools.liggghts import REPO_ROOT
 
 CASE = ["--protocol", "lift", "--preset", "quick", "--chain-length", 12, "--mu", 0.3, "--np", 2]

@@ -3,7 +3,7 @@ import contextlib
 import io
 import re
 
-from flexchain_tools.heap import make_case
+from flexchain_tools.heap_case import make_case
 from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.replicas import replica_dir
 from flexchain_tools.sweep import case_dir, run_sweep, write_results

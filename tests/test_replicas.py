@@ -7,7 +7,7 @@ import pytest
 
 from flexchain_tools import replicas
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import make_case
+from flexchain_tools.heap_case import make_case
 from flexchain_tools.replicas import NO_UNCERTAINTY, aggregate, run_replicas
 from study_fakes import FakeHeaps
 

@@ -13,7 +13,7 @@ import pytest
 
 from flexchain_tools import replicas
 from flexchain_tools.cli import main
-from flexchain_tools.heap import make_case
+from flexchain_tools.heap_case import make_case
 from flexchain_tools.sweep import case_dir
 from study_fakes import FakeHeaps
 

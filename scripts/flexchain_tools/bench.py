@@ -26,9 +26,10 @@ import pandas as pd
 
 from flexchain_tools import lammps_case, lammps_env
 from flexchain_tools.atomic import atomic_path, write_text_atomic
-from flexchain_tools.bench_packing import BENCH_DECK, INPUTS
+from flexchain_tools.bench_packing import BENCH_DECK
+from flexchain_tools.checkout import INPUTS
+from flexchain_tools.deck_runner import liggghts_version
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import liggghts_version
 from flexchain_tools.liggghts import REPO_ROOT, liggghts_command
 from flexchain_tools.run_log import SECTIONS, failure, last_run_timing, thermo_tables
 

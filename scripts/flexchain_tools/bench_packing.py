@@ -29,12 +29,12 @@ from flexchain_tools.chain_builder import (BUILD_PACKING, LOOSEST_GROWTH, Box, b
                                            build_chains, write_data_file)
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import SETTLE_KN, stable_time_step
+from flexchain_tools.checkout import INPUTS
 from flexchain_tools.liggghts import REPO_ROOT, run_liggghts
 from flexchain_tools.model_settings import MODEL_SETTINGS, read_model_settings
+from flexchain_tools.presets import SETTLE_KN, stable_time_step
 from flexchain_tools.run_log import LiggghtsError, thermo_tables
 
-INPUTS = REPO_ROOT / "inputs"
 BENCH_DECK = INPUTS / "bench" / "in.bench"
 SETTLED_PACKING = 0.6     # volume fraction assumed when sizing the box
 STIFF_SETTLE_TIME = 0.05  # s at the model's stiffness after the soft settle
@@ -85,7 +85,7 @@ def _cache_key(request: PackingRequest) -> str:
     digest = hashlib.sha256(json.dumps(asdict(request), sort_keys=True).encode())
     for path in SHAPING_FILES:
         digest.update(path.read_bytes())
-    digest.update(repr((SETTLE_KN, stable_time_step(SETTLE_KN))).encode())   # from heap.py
+    digest.update(repr((SETTLE_KN, stable_time_step(SETTLE_KN))).encode())   # from presets.py
     return digest.hexdigest()[:16]
 
 

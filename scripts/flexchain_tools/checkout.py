@@ -19,6 +19,7 @@ def _checkout_root() -> Path:
 
 
 REPO_ROOT = _checkout_root()
+INPUTS = REPO_ROOT / "inputs"      # the decks and their include files
 
 
 def is_checkout(root=REPO_ROOT) -> bool:

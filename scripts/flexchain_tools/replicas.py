@@ -15,7 +15,8 @@ from pathlib import Path
 
 from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import HeapCase, case_record, run_heap
+from flexchain_tools.heap import run_heap
+from flexchain_tools.heap_case import HeapCase, case_record
 from flexchain_tools.repose import COLUMN, LAYER, PARTIAL, PILE, REGIMES
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.

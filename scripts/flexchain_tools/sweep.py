@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 
 from flexchain_tools.atomic import atomic_path
-from flexchain_tools.heap import HeapCase, case_name
+from flexchain_tools.heap_case import HeapCase, case_name
 from flexchain_tools.replicas import RECORD_FIELDS, run_replicas
 from flexchain_tools.repose import PILE, REGIMES
 

@@ -2,9 +2,11 @@
 import json
 from pathlib import Path
 
+from flexchain_tools.checkout import INPUTS
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import (DEFAULT_PROTOCOL, INPUTS, PRESETS, PROTOCOLS, case_name,
-                                  create_run_folder, make_case, run_heap)
+from flexchain_tools.heap import create_run_folder, run_heap
+from flexchain_tools.heap_case import DEFAULT_PROTOCOL, PROTOCOLS, case_name, make_case
+from flexchain_tools.presets import PRESETS
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
 from flexchain_tools.replicas import run_replicas
 from flexchain_tools.repose import PILE

@@ -6,7 +6,7 @@ from pathlib import Path
 from flexchain_tools.commands.heap import (GRID_OPTIONS, add_case_options, case_from_args,
                                            check_replicas)
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap import case_name
+from flexchain_tools.heap_case import case_name
 from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.study import record_command
 from flexchain_tools.sweep import run_sweep, write_results

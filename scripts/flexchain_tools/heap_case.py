@@ -1,0 +1,167 @@
+"""A heap case: protocol, chain length, friction, preset and seed, and the container sizes that
+follow from it (the lift's tube, the pour's hopper)."""
+import json
+import math
+from dataclasses import asdict, dataclass, replace
+from typing import Optional
+
+import numpy as np
+
+from flexchain_tools.chain_builder import bead_volume
+from flexchain_tools.errors import UserError
+from flexchain_tools.presets import PRESETS, Preset, bead_diameter, with_stiffness
+
+PROTOCOLS = ("lift", "pour")
+# The pour forms a cone at every chain length. A lifted column of chains of 12 beads slumps up to
+# H/D 4 and topples to one side at H/D 8 (sector spread 18-20 deg), see docs/validation.md.
+DEFAULT_PROTOCOL = "pour"
+
+# The packing fraction N V_bead / (pi R^2 H) of a column settled in the lift's tube of radius R,
+# phi = bulk - wall * d0 / R, by chain length: (M, bulk, wall). Fitted through two settled
+# columns per M, in tubes 7.0 and 15.0 bead diameters wide (docs/heaps.md, "Aspect ratio"); the
+# tube radius for an aspect ratio follows from it, and every run reports the H/D it reached.
+SETTLED_PACKING = ((1, 0.581, 0.166), (12, 0.503, 0.263), (24, 0.505, 0.366))
+
+# The narrowest tube, in bead diameters: a column fewer beads across has the packing of its wall,
+# not of the material, and a chain needs about 4 d to turn back inside it (its tightest U-turn is
+# half its smallest loop, 5.85 mm between centres, plus a bead).
+MIN_TUBE_DIAMETERS = 5.0
+
+
+def settled_packing(chain_length: int, radius: float) -> float:
+    """The packing fraction of a settled column of chains of `chain_length` in a tube of
+    `radius` (m): SETTLED_PACKING, linear in M between its chain lengths."""
+    lengths, bulk, wall = zip(*SETTLED_PACKING)
+    return float(np.interp(chain_length, lengths, bulk)
+                 - np.interp(chain_length, lengths, wall) * bead_diameter() / radius)
+
+
+def tube_radius(n_beads: int, aspect_ratio: float, packing: float) -> float:
+    """The radius R (m) of the tube in which n_beads beads settle at volume fraction `packing`
+    into a column of aspect ratio H/D = aspect_ratio: N V_bead / packing = pi R^2 H, H = 2 R H/D."""
+    volume = n_beads * bead_volume(bead_diameter())
+    return (volume / (2 * math.pi * packing * aspect_ratio)) ** (1 / 3)
+
+
+
+@dataclass(frozen=True)
+class HeapCase:
+    protocol: str
+    chain_length: int
+    mu: float
+    preset: Preset
+    seed: int = 1
+    aspect_ratio: Optional[float] = None   # lift: the settled column's H/D; pour: None
+
+    def validate(self):
+        if self.protocol not in PROTOCOLS:
+            raise UserError(f"--protocol must be one of {', '.join(PROTOCOLS)}, "
+                            f"got {self.protocol!r}")
+        if not (isinstance(self.chain_length, int) and self.chain_length >= 1):
+            raise UserError(f"--chain-length M must be an integer >= 1, got {self.chain_length}")
+        if not 0 <= self.mu <= 10:
+            raise UserError(f"--mu must lie in [0, 10], got {self.mu}")
+        if not (isinstance(self.preset.n_beads, int) and self.preset.n_beads >= 1):
+            raise UserError(f"--beads must be an integer >= 1, got {self.preset.n_beads}")
+        if self.preset.n_beads < self.chain_length:
+            raise UserError(f"the case has {self.preset.n_beads} beads, fewer than one chain of "
+                            f"{self.chain_length}")
+        if not 0 < self.preset.lift_speed <= 10:
+            raise UserError(f"--lift-speed must lie in (0, 10] m/s, got {self.preset.lift_speed}")
+        if self.protocol == "pour":
+            if self.aspect_ratio is not None:
+                raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
+                                "the pour has none")
+            return
+        if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
+            raise UserError(f"--aspect-ratio H/D must be a positive number, got "
+                            f"{self.aspect_ratio}")
+        radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * bead_diameter() / 2
+        if radius < narrowest:
+            largest = (self.n_beads * bead_volume(bead_diameter())
+                       / (2 * math.pi * settled_packing(self.chain_length, narrowest)
+                          * narrowest**3))
+            raise UserError(
+                f"--aspect-ratio {self.aspect_ratio:g} with {self.n_beads} beads of M = "
+                f"{self.chain_length} needs a tube {2e3 * radius:.2f} mm wide, narrower than "
+                f"{MIN_TUBE_DIAMETERS:g} bead diameters ({2e3 * narrowest:g} mm): the packing "
+                f"would be the wall's and chains could not turn back in it; for these beads "
+                f"H/D must be at most {largest:.3g} (or use more --beads)")
+
+    @property
+    def n_chains(self) -> int:
+        return self.preset.n_beads // self.chain_length
+
+    @property
+    def n_beads(self) -> int:
+        return self.n_chains * self.chain_length
+
+
+def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
+              kn=None, aspect_ratio=None) -> HeapCase:
+    """The case of a preset with the given overrides (None: the preset's); for the lift, the
+    aspect ratio defaults to the preset's for this chain length. Validated."""
+    p = PRESETS[preset]
+    if kn is not None:
+        p = with_stiffness(p, kn)
+    if beads is not None:
+        p = replace(p, n_beads=beads)
+    if lift_speed is not None:
+        p = replace(p, lift_speed=lift_speed)
+    if aspect_ratio is None and protocol == "lift":
+        aspect_ratio = p.aspect_ratio(chain_length)
+    case = HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio)
+    case.validate()
+    return case
+
+
+def case_name(case: HeapCase, replicas: int = 1) -> str:
+    """A folder name that tells the case from every other: protocol, M, mu, preset, and each
+    value that differs from the preset's (beads, lift speed, stiffness, aspect ratio), the seed
+    unless it is 1, and the number of replicas unless it is 1."""
+    base = PRESETS[case.preset.name]
+    name = f"{case.protocol}-M{case.chain_length}-mu{case.mu:g}-{case.preset.name}"
+    if case.preset.n_beads != base.n_beads:
+        name += f"-N{case.preset.n_beads}"
+    if case.protocol == "lift":
+        if case.preset.lift_speed != base.lift_speed:
+            name += f"-v{case.preset.lift_speed:g}"
+        if case.aspect_ratio != base.aspect_ratio(case.chain_length):
+            name += f"-ar{case.aspect_ratio:g}"
+    if case.preset.kn != base.kn:
+        name += f"-kn{case.preset.kn:g}"
+    if case.seed != 1:
+        name += f"-seed{case.seed}"
+    if replicas != 1:
+        name += f"-x{replicas}"
+    return name
+
+
+def container_radius(case: HeapCase) -> float:
+    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius)."""
+    if case.protocol == "pour":
+        return hopper_radius(case.n_beads)
+    return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
+
+
+def hopper_radius(n_beads: int) -> float:
+    """The pour's hopper radius R (m), 20 mm for 4,800 beads and growing as the heap's size,
+    N^(1/3): the disk (radius 2 R) then holds the heap at any bead count. On a disk that the
+    heap outgrows, the edge holds a steeper heap (docs/validation.md)."""
+    return 0.02 * (n_beads / 4800) ** (1 / 3)
+
+
+def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:
+    """The tube radius (m) in which n_beads beads of chains of `chain_length` settle into a
+    column of `aspect_ratio` H/D. The packing depends a little on the radius (settled_packing):
+    a fixed-point iteration, which contracts by about 0.1 per step."""
+    radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, math.inf))
+    for _ in range(20):
+        radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, radius))
+    return radius
+
+
+
+def case_record(case: HeapCase) -> dict:
+    """The case as JSON stores it (tuples become lists), to compare with a stored one."""
+    return json.loads(json.dumps(asdict(case)))
