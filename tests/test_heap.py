@@ -11,9 +11,10 @@ import pytest
 from conftest import flexchain
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap_case import (MIN_TUBE_DIAMETERS, container_radius, hopper_radius,
+from flexchain_tools.heap_case import (MIN_TUBE_DIAMETERS, container_radius,
                                        lift_tube_radius, make_case, settled_packing, tube_radius)
 from flexchain_tools.presets import PRESETS, by_chain_length
+from flexchain_tools.rough_base import BASE_MOLECULE
 
 
 def check_regime_fields(outputs, stdout, protocol="lift"):
@@ -243,22 +244,28 @@ def test_kn_sets_every_stiffness_and_the_time_step(tmp_path, kn):
     assert stored["kn"] == kn and stored["dt"] == dt
 
 
-def test_the_pour_lands_on_the_disk_and_is_measured_about_its_centre(liggghts_binary,
-                                                                      tmp_path):
+def test_the_pour_lands_on_its_rough_base_and_is_measured_about_its_centre(liggghts_binary,
+                                                                            tmp_path):
     out = tmp_path / "pour"
     result = flexchain("heap", "--protocol", "pour", "--preset", "quick", "--np", 2, "--out", out)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     outputs = summary["outputs"]
     check_regime_fields(outputs, result.stdout, protocol="pour")
-    disk = 2 * hopper_radius(720)                       # the disk has twice the hopper's radius
+    prepared = json.loads((out / "case.json").read_text())["prepared"]
+    base = prepared["geometry"]["base_radius"]
     atoms = read_snapshot(out / "final.dump").atoms
-    on_disk = atoms[atoms["z"] > 0.0]
-    # most beads land on the disk and are the ones measured; a bead above the disk's plane lies
-    # on the disk or overhangs its edge by less than a bead, held by its link to the bead behind
-    assert len(on_disk) > 0.5 * len(atoms) and outputs["n_beads"] == len(on_disk)
-    bead = 2 * on_disk["radius"].max()
-    assert (np.hypot(on_disk["x"], on_disk["y"]) < disk + bead).all()
-    # the heap is measured about the funnel's axis, on the disk's surface
-    assert np.hypot(*outputs["centre_m"]) < 0.1 * disk and outputs["base_z_m"] == 0.0
+    glued, poured = atoms[atoms["mol"] == BASE_MOLECULE], atoms[atoms["mol"] != BASE_MOLECULE]
+    assert len(glued) == prepared["n_base_beads"] > 0 and len(poured) == 720
+    # the base's beads have not moved: at rest on the plate, inside the base's radius
+    assert (glued[["vx", "vy", "vz"]] == 0).all().all()
+    assert (glued["z"] == 0.001).all() and (np.hypot(glued["x"], glued["y"]) < base).all()
+    # most beads land on the base and are the ones measured; a bead above its plane lies on the
+    # base or overhangs its edge by less than a bead, held by its link to the bead behind
+    on_base = poured[poured["z"] > 0.0]
+    assert len(on_base) > 0.5 * len(poured) and outputs["n_beads"] == len(on_base)
+    bead = 2 * on_base["radius"].max()
+    assert (np.hypot(on_base["x"], on_base["y"]) < base + bead).all()
+    # the heap is measured about the funnel's axis, from the top of the base's layer of beads
+    assert np.hypot(*outputs["centre_m"]) < 0.1 * base and outputs["base_z_m"] == 0.002
     assert outputs["height_m"] > 3 * 0.002

@@ -73,7 +73,7 @@ neigh_modify   delay 0
 {material}pair_style     gran model hooke/ratio tangential history rolling_friction linear
 pair_coeff     * *
 timestep       8e-7
-fix  tube all mesh/surface file tube.stl type 1 curvature 6
+fix  tube all mesh/surface file tube.stl type 1 curvature 4
 fix  disk all mesh/surface file disk.stl type 1 curvature 1
 fix  walls all wall/gran model hooke/ratio tangential history rolling_friction linear mesh n_meshes 2 meshes tube disk
 create_atoms   1 single 0.0 0.0 0.004 units box

@@ -429,7 +429,8 @@ def _cap_directions(rng, axis, cos_low, k) -> np.ndarray:
             + (sin_t * np.sin(phi))[..., None] * e2[:, None, :])
 
 
-def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom: int = 0):
+def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom: int = 0,
+                    fixed_beads=None):
     """Write `chain_set` as a LIGGGHTS data file for `atom_style hybrid granular molecular`.
 
     `domain` is the simulation box ((xlo, xhi), (ylo, yhi), (zlo, zhi)) in m; by default the
@@ -438,13 +439,19 @@ def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom
     The Atoms lines are `id type x y z diameter density molecule`: LIGGGHTS's hybrid style reads
     id type x y z, then each sub-style's own values (granular: diameter density; molecular:
     molecule). LAMMPS's `atom_style hybrid sphere angle` reads the same columns, so the bench's
-    LAMMPS case reads this file too.
+    LAMMPS case reads this file too. `fixed_beads` (n, 3) are centres of beads of the same kind
+    that belong to no chain (a rough base, rough_base.py): they follow the chains' beads, with
+    molecule id 0.
     """
     domain = chain_set.default_domain() if domain is None else np.asarray(domain, float)
     if domain.shape != (3, 2) or not (domain[:, 0] < domain[:, 1]).all():
         raise UserError(f"the domain must be xlo xhi ylo yhi zlo zhi with lo < hi, got "
                         f"{domain.ravel().tolist()}")
     points = chain_set.positions.reshape(-1, 3)
+    molecules = chain_set.molecule_ids()
+    if fixed_beads is not None and len(fixed_beads):
+        points = np.vstack([points, fixed_beads])
+        molecules = np.concatenate([molecules, np.zeros(len(fixed_beads), dtype=int)])
     if (points < domain[:, 0]).any() or (points > domain[:, 1]).any():
         raise UserError("the domain does not contain every bead")
     if extra_bonds_per_atom < 0:
@@ -454,7 +461,7 @@ def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom
         f"LIGGGHTS data file: {c.n_chains} chains of {c.chain_length} beads, d = {c.diameter:g} m, "
         f"gap = {c.gap:g} m, theta0 = {c.theta0_deg:g} deg, seed {c.seed} (flexchain build-chains)",
         "",
-        f"{c.n_beads} atoms",
+        f"{len(points)} atoms",
         f"{c.n_bonds} bonds",
         f"{c.n_angles} angles",
         "",
@@ -466,9 +473,9 @@ def write_data_file(chain_set: ChainSet, path, domain=None, extra_bonds_per_atom
     ]
     header += [f"{float(lo)!r} {float(hi)!r} {axis}lo {axis}hi"
                for (lo, hi), axis in zip(domain, "xyz")]
-    n = c.n_beads
+    n = len(points)
     atoms = np.column_stack([np.arange(1, n + 1), np.ones(n), points, np.full(n, c.diameter),
-                             np.full(n, c.density), c.molecule_ids()])
+                             np.full(n, c.density), molecules])
     with atomic_path(path) as temporary, open(temporary, "w") as out:
         out.write("\n".join(header) + "\n\nAtoms\n\n")
         np.savetxt(out, atoms, fmt="%d %d %.17g %.17g %.17g %.17g %.17g %d")

@@ -117,8 +117,10 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
         raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")
     loops = run_loops(result)
     timings["steps"] = sum(steps for _, _, steps, _ in loops)
+    # bead-steps of the beads that move: a rough base's fixed beads are not integrated
+    fixed = prepared.get("n_base_beads", 0)
     timings["bead_steps_per_s"] = round(
-        sum(steps * atoms for _, _, steps, atoms in loops) / timings["liggghts_s"])
+        sum(steps * (atoms - fixed) for _, _, steps, atoms in loops) / timings["liggghts_s"])
 
     t0 = time.monotonic()
     # In the pour, beads that rolled off the disk lie on the catch plane: not part of the heap.
@@ -127,7 +129,9 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
     if case.protocol == "lift" and settled is None:
         raise UserError(f"no log in {out_dir} reports the settled column: the deck is not "
                         f"{INPUTS / 'in.heap_lift'} of this version")
-    measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=0.0,
+    # Heights count from the base's top: the plate, or the rough base's layer of beads on it.
+    base_z = bead_diameter() if case.base == "rough" else 0.0
+    measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=base_z,
                                settled_height=settled["settled_height_m"] if settled else None)
     if settled:
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)

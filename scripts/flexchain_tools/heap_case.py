@@ -12,6 +12,9 @@ from flexchain_tools.errors import UserError
 from flexchain_tools.presets import PRESETS, Preset, bead_diameter, with_stiffness
 
 PROTOCOLS = ("lift", "pour")
+# The pour's base: a disk with a rough layer of fixed beads on it (rough_base.py), or the bare
+# disk (flat), which has only wall friction: free beads roll off it (docs/heaps.md, "Base").
+BASES = ("rough", "flat")
 # The pour forms a cone at every chain length. A lifted column of chains of 12 beads slumps up to
 # H/D 4 and topples to one side at H/D 8 (sector spread 18-20 deg), see docs/validation.md.
 DEFAULT_PROTOCOL = "pour"
@@ -52,6 +55,7 @@ class HeapCase:
     preset: Preset
     seed: int = 1
     aspect_ratio: Optional[float] = None   # lift: the settled column's H/D; pour: None
+    base: Optional[str] = None             # pour: one of BASES; lift: None (its floor plate)
 
     def validate(self):
         if self.protocol not in PROTOCOLS:
@@ -72,7 +76,12 @@ class HeapCase:
             if self.aspect_ratio is not None:
                 raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
                                 "the pour has none")
+            if self.base not in BASES:
+                raise UserError(f"--base must be one of {', '.join(BASES)}, got {self.base!r}")
             return
+        if self.base is not None:
+            raise UserError("--base sets the pour's base; the lift settles on its own floor "
+                            "plate")
         if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
             raise UserError(f"--aspect-ratio H/D must be a positive number, got "
                             f"{self.aspect_ratio}")
@@ -98,9 +107,10 @@ class HeapCase:
 
 
 def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
-              kn=None, aspect_ratio=None) -> HeapCase:
+              kn=None, aspect_ratio=None, base=None) -> HeapCase:
     """The case of a preset with the given overrides (None: the preset's); for the lift, the
-    aspect ratio defaults to the preset's for this chain length. Validated."""
+    aspect ratio defaults to the preset's for this chain length, for the pour the base to
+    rough. Validated."""
     p = PRESETS[preset]
     if kn is not None:
         p = with_stiffness(p, kn)
@@ -110,7 +120,9 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
         p = replace(p, lift_speed=lift_speed)
     if aspect_ratio is None and protocol == "lift":
         aspect_ratio = p.aspect_ratio(chain_length)
-    case = HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio)
+    if base is None and protocol == "pour":
+        base = BASES[0]
+    case = HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base)
     case.validate()
     return case
 
@@ -130,6 +142,8 @@ def case_name(case: HeapCase, replicas: int = 1) -> str:
             name += f"-ar{case.aspect_ratio:g}"
     if case.preset.kn != base.kn:
         name += f"-kn{case.preset.kn:g}"
+    if case.base not in (None, BASES[0]):
+        name += f"-{case.base}"
     if case.seed != 1:
         name += f"-seed{case.seed}"
     if replicas != 1:
@@ -138,7 +152,8 @@ def case_name(case: HeapCase, replicas: int = 1) -> str:
 
 
 def container_radius(case: HeapCase) -> float:
-    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius)."""
+    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius), where the chains
+    are built."""
     if case.protocol == "pour":
         return hopper_radius(case.n_beads)
     return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
@@ -146,9 +161,53 @@ def container_radius(case: HeapCase) -> float:
 
 def hopper_radius(n_beads: int) -> float:
     """The pour's hopper radius R (m), 20 mm for 4,800 beads and growing as the heap's size,
-    N^(1/3): the disk (radius 2 R) then holds the heap at any bead count. On a disk that the
-    heap outgrows, the edge holds a steeper heap (docs/validation.md)."""
+    N^(1/3)."""
     return 0.02 * (n_beads / 4800) ** (1 / 3)
+
+
+# The material of a heap settles to a bulk volume fraction of about 0.5 (settled columns: 0.40
+# to 0.56, SETTLED_PACKING); the pour's geometry is sized for the bulk volume N V_bead / 0.5.
+BULK_PACKING = 0.5
+# The pour's base holds a free cone as flat as FLATTEST_CONE_DEG with room to spare: its radius
+# is BASE_MARGIN times that cone's base radius (docs/heaps.md, "The pour").
+FLATTEST_CONE_DEG = 15.0
+BASE_MARGIN = 1.2
+# The funnel's orifice clears a cone as steep as STEEPEST_CONE_DEG (steeper than any heap here)
+# by FUNNEL_CLEARANCE bead diameters.
+STEEPEST_CONE_DEG = 60.0
+FUNNEL_CLEARANCE = 4
+FUNNEL_SLOPE_DEG = 60.0
+# An orifice of 0.4 R (R = 9 mm) jammed chains of 12 beads.
+ORIFICE_FRACTION = 0.75
+
+
+def cone_radius(volume: float, angle_deg: float) -> float:
+    """The base radius (m) of a cone of `volume` (m^3) whose flank rises at `angle_deg`."""
+    return (3 * volume / (math.pi * math.tan(math.radians(angle_deg)))) ** (1 / 3)
+
+
+@dataclass(frozen=True)
+class PourGeometry:
+    """The pour's walls (m): a hopper tube of `hopper_radius` above a funnel from
+    `funnel_top` down to its orifice at `funnel_bottom`, and a base of `base_radius` at z = 0."""
+    hopper_radius: float
+    orifice_radius: float
+    funnel_bottom: float
+    funnel_top: float
+    base_radius: float
+
+    @classmethod
+    def of(cls, case: HeapCase) -> "PourGeometry":
+        d0 = bead_diameter()
+        bulk = case.n_beads * bead_volume(d0) / BULK_PACKING
+        radius = hopper_radius(case.n_beads)
+        orifice = ORIFICE_FRACTION * radius
+        steepest = cone_radius(bulk, STEEPEST_CONE_DEG) * math.tan(math.radians(STEEPEST_CONE_DEG))
+        # the heap stands on the rough base's layer of beads, one diameter high
+        bottom = steepest + FUNNEL_CLEARANCE * d0 + (d0 if case.base == "rough" else 0.0)
+        top = bottom + (radius - orifice) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
+        base = max(2 * radius, BASE_MARGIN * cone_radius(bulk, FLATTEST_CONE_DEG))
+        return cls(radius, orifice, bottom, top, base)
 
 
 def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:

@@ -24,8 +24,11 @@ def frustum(r_bottom, r_top, z_bottom, z_top, segments=72, aspect=3.0):
 
     It is cut into rings of quads no taller than `aspect` times their width, so that no
     triangle has an angle below atan(1/aspect) (18 deg): LIGGGHTS refuses elements whose
-    smallest angle is below the mesh's curvature setting (the decks use 6 deg, above the
-    360/72 = 5 deg between neighbouring facets)."""
+    smallest angle is below the mesh's curvature setting. The decks use a curvature of 4 deg,
+    below the 360/72 = 5 deg between neighbouring facets: LIGGGHTS merges facets that meet at a
+    smaller angle, and gives a bead that touches two merged facets the contact of the one it
+    came to first, an order that differs with the number of MPI ranks
+    (tests/test_pour_ranks.py)."""
     if min(r_bottom, r_top) < 0 or max(r_bottom, r_top) == 0 or z_top <= z_bottom:
         raise ValueError("a frustum needs radii >= 0 (not both 0) and z_top > z_bottom")
     width = 2 * math.pi * (min(r_bottom, r_top) or max(r_bottom, r_top)) / segments  # a cone: the base

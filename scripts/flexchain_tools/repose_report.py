@@ -6,6 +6,7 @@ from flexchain_tools.atomic import atomic_path, write_text_atomic
 from flexchain_tools.dump import read_snapshot
 from flexchain_tools.errors import UserError
 from flexchain_tools.repose import HeapCriteria, measure_heap
+from flexchain_tools.rough_base import BASE_MOLECULE
 
 
 def analyse_dump(dump, out_dir=None, step=None, types=None, min_z=None, centre=None,
@@ -19,6 +20,8 @@ def analyse_dump(dump, out_dir=None, step=None, types=None, min_z=None, centre=N
     dump = Path(dump)
     snapshot = read_snapshot(dump, step)
     frame = snapshot.atoms
+    if "mol" in frame.columns:   # the fixed beads of a rough base are no part of the heap
+        frame = frame[frame["mol"] != BASE_MOLECULE]
     selection = []
     if types:
         if "type" not in frame.columns:

@@ -19,7 +19,7 @@ from flexchain_tools.repose import PILE, REGIMES
 
 # The values that define a case in results.csv; the grid of a sweep varies some of them.
 GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_speed", "kn",
-                "aspect_ratio"]
+                "aspect_ratio", "base"]
 RESULT_COLUMNS = GRID_COLUMNS + [
     "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
@@ -39,7 +39,7 @@ def grid_values(case: HeapCase) -> dict:
     return {"protocol": case.protocol, "preset": case.preset.name,
             "chain_length": case.chain_length, "mu": case.mu, "n_beads": case.n_beads,
             "lift_speed": case.preset.lift_speed, "kn": case.preset.kn,
-            "aspect_ratio": case.aspect_ratio}
+            "aspect_ratio": case.aspect_ratio, "base": case.base}
 
 
 def _key(values: dict) -> tuple:
@@ -48,7 +48,7 @@ def _key(values: dict) -> tuple:
         if v is None or (isinstance(v, float) and math.isnan(v)):
             return ""
         return f"{v:.6g}" if isinstance(v, numbers.Real) else str(v)
-    return tuple(text(values[name]) for name in GRID_COLUMNS)
+    return tuple(text(values.get(name)) for name in GRID_COLUMNS)
 
 
 def _value(v):

@@ -5,7 +5,7 @@ from pathlib import Path
 from flexchain_tools.checkout import INPUTS
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import create_run_folder, run_heap
-from flexchain_tools.heap_case import DEFAULT_PROTOCOL, PROTOCOLS, case_name, make_case
+from flexchain_tools.heap_case import BASES, DEFAULT_PROTOCOL, PROTOCOLS, case_name, make_case
 from flexchain_tools.presets import PRESETS
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
 from flexchain_tools.replicas import run_replicas
@@ -45,6 +45,11 @@ def add_case_options(parser, lists=(), without=()):
            help="lift: aspect ratio H/D of the settled column instead of the preset's for this "
                 "M; the tube radius follows from the beads and the settled packing "
                 "(docs/heaps.md)")
+    if "base" not in without:
+        parser.add_argument("--base", choices=BASES,
+                            help="pour: the base the heap forms on: rough (a fixed layer of "
+                                 "beads on the disk, the default) or flat (the bare disk, wall "
+                                 "friction only); see docs/heaps.md")
     option("lift_speed", "--lift-speed", type=float, metavar="V",
            help="lift: speed of the tube (m/s) instead of the preset's")
     option("kn", "--kn", type=float, metavar="N_PER_M",
@@ -63,7 +68,8 @@ def case_from_args(args, **grid):
               for name in GRID_OPTIONS}
     return make_case(args.protocol, values["chain_length"], values["mu"], args.preset,
                      seed=args.seed, beads=values["beads"], lift_speed=values["lift_speed"],
-                     kn=values["kn"], aspect_ratio=values["aspect_ratio"])
+                     kn=values["kn"], aspect_ratio=values["aspect_ratio"],
+                     base=getattr(args, "base", None))
 
 
 def check_replicas(replicas, least=1, why=""):

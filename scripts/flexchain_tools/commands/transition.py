@@ -27,7 +27,7 @@ def register(subparsers):
         "transition", help="the column-to-pile transition: regime against aspect ratio",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_sweep_options(parser, "transition", replicas=2,
-                      lists=("chain_length", "aspect_ratio"), without=("protocol",))
+                      lists=("chain_length", "aspect_ratio"), without=("protocol", "base"))
     parser.set_defaults(func=run, protocol="lift")    # only the lift has a settled column
 
 
