@@ -129,7 +129,7 @@ def test_the_grid_is_the_product_of_every_list(tmp_path, fake):
 def test_each_case_has_its_own_folder_name():
     base = make_case("lift", 12, 0.3, "default")
     assert case_dir("s", base).name == "lift-M12-mu0.3-default"
-    changed = [make_case("lift", 12, 0.3, "default", beads=9600),
+    changed = [make_case("lift", 12, 0.3, "default", beads=19200),
                make_case("lift", 12, 0.3, "default", lift_speed=0.016),
                make_case("lift", 12, 0.3, "default", kn=1e6),
                make_case("lift", 12, 0.3, "default", aspect_ratio=5),
@@ -138,8 +138,17 @@ def test_each_case_has_its_own_folder_name():
                make_case("pour", 12, 0.3, "default")]
     names = [case_dir("s", c).name for c in [base, *changed]]
     assert len(set(names)) == len(names)
-    assert names[1:5] == ["lift-M12-mu0.3-default-N9600", "lift-M12-mu0.3-default-v0.016",
+    assert names[1:5] == ["lift-M12-mu0.3-default-N19200", "lift-M12-mu0.3-default-v0.016",
                           "lift-M12-mu0.3-default-kn1e+06", "lift-M12-mu0.3-default-ar5"]
+
+
+def test_the_default_preset_sizes_the_heap_by_chain_length():
+    assert [make_case("pour", m, 0.3).n_beads for m in (1, 4, 12, 24)] == [4800, 4800, 9600, 4800]
+    assert case_dir("s", make_case("pour", 12, 0.3)).name == "pour-M12-mu0.3-default"
+    assert case_dir("s", make_case("pour", 1, 0.3)).name == "pour-M1-mu0.3-default"
+    assert (case_dir("s", make_case("pour", 12, 0.3, beads=4800)).name
+            == "pour-M12-mu0.3-default-N4800")
+    assert make_case("pour", 12, 0.3, "quick").n_beads == 720
 
 
 @pytest.mark.parametrize("options, message", [

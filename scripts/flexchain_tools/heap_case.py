@@ -114,8 +114,7 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
     p = PRESETS[preset]
     if kn is not None:
         p = with_stiffness(p, kn)
-    if beads is not None:
-        p = replace(p, n_beads=beads)
+    p = replace(p, n_beads=p.beads(chain_length) if beads is None else beads)
     if lift_speed is not None:
         p = replace(p, lift_speed=lift_speed)
     if aspect_ratio is None and protocol == "lift":
@@ -133,7 +132,7 @@ def case_name(case: HeapCase, replicas: int = 1) -> str:
     unless it is 1, and the number of replicas unless it is 1."""
     base = PRESETS[case.preset.name]
     name = f"{case.protocol}-M{case.chain_length}-mu{case.mu:g}-{case.preset.name}"
-    if case.preset.n_beads != base.n_beads:
+    if case.preset.n_beads != base.beads(case.chain_length):
         name += f"-N{case.preset.n_beads}"
     if case.protocol == "lift":
         if case.preset.lift_speed != base.lift_speed:

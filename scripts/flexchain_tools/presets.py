@@ -57,7 +57,7 @@ def by_chain_length(table, chain_length) -> float:
 class Preset:
     """The size and numerics of a case. Costs scale with beads x steps (see docs/heaps.md)."""
     name: str
-    n_beads: int
+    n_beads: int              # a case's beads; a preset's may be a table ((M, N), ...) by M
     aspect_ratios: tuple      # lift: the settled column's H/D by chain length, ((M, H/D), ...)
     kn: float                 # contact stiffness k_n = k_s, also the link's k_nt2 and k_c (N/m)
     dt: float                 # (s)
@@ -69,12 +69,24 @@ class Preset:
     def aspect_ratio(self, chain_length: int) -> float:
         return by_chain_length(self.aspect_ratios, chain_length)
 
+    def beads(self, chain_length: int) -> int:
+        """The preset's bead count for chains of `chain_length` (a case builds the whole chains
+        that fit in it)."""
+        if isinstance(self.n_beads, int):
+            return self.n_beads
+        return int(round(by_chain_length(self.n_beads, chain_length)))
+
+
+# The default pour's beads by chain length: the smallest of 4,800 and 9,600 beads whose heap at
+# mu = 0.3 was a free pile (docs/heaps.md, "Presets"): chains of 12 on 4,800 beads scattered by
+# 7.2 deg over the sectors, chains of 24 on 9,600 beads formed a dome with a flat top.
+DEFAULT_BEADS = ((1, 4800), (4, 4800), (12, 9600), (24, 4800))
 
 PRESETS = {
     "quick": Preset("quick", n_beads=720, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                     kn=1e5, dt=2.5e-6, lift_speed=0.15,
                     max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
-    "default": Preset("default", n_beads=4800, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
+    "default": Preset("default", n_beads=DEFAULT_BEADS, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                       kn=1e4, dt=8.1e-6, lift_speed=0.05,
                       max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
     "paper": Preset("paper", n_beads=40000, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
