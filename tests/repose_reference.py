@@ -45,6 +45,34 @@ def frustum(angle_deg, base_radius, top_radius, roughness=DIAMETER, centre=(0.0,
     return _frame(points, rng)
 
 
+def annulus_layer(inner_radius, outer_radius, layers, seed=0):
+    """Random centres of a flat ring `layers` beads thick on z = 0, between the radii: the toe
+    layer that spreads around a cone."""
+    rng = np.random.default_rng(seed)
+    area = math.pi * (outer_radius**2 - inner_radius**2)
+    n = rng.poisson(NUMBER_DENSITY * area * layers * DIAMETER)
+    r = np.sqrt(inner_radius**2 + (outer_radius**2 - inner_radius**2) * rng.random(n))
+    phi = rng.random(n) * 2 * math.pi
+    z = DIAMETER / 2 + (layers - 1) * DIAMETER * rng.random(n)
+    return _frame(np.column_stack([r * np.cos(phi), r * np.sin(phi), z]), rng)
+
+
+def with_toe_layer(frame, outer_radius, layers, seed=0):
+    """`frame` (a heap around the axis) with a toe layer `layers` beads thick from its edge out to
+    `outer_radius` (ids renumbered)."""
+    r = np.hypot(frame["x"], frame["y"]).max()
+    toe = annulus_layer(r, outer_radius, layers, seed)
+    joined = pd.concat([frame, toe], ignore_index=True)
+    joined.index = pd.RangeIndex(1, len(joined) + 1, name="id")
+    return joined
+
+
+def cut_at_edge(frame, disk_radius):
+    """The beads of `frame` whose centres lie on a disk of `disk_radius` about the axis: a heap
+    whose flanks the base's edge cut off (the rest fell over it)."""
+    return frame[np.hypot(frame["x"], frame["y"]) <= disk_radius - DIAMETER / 2]
+
+
 def cylinder_fill(radius, height, seed=0):
     """Random centres filling an upright cylinder: a flat layer (wide) or a column (tall)."""
     rng = np.random.default_rng(seed)

@@ -28,7 +28,7 @@ def test_the_angle_statistics_are_over_the_pile_replicas():
     assert a["angle_std_deg"] == pytest.approx(reference.std(ddof=1))
     assert a["angle_sem_deg"] == pytest.approx(reference.std(ddof=1) / 2.0)
     assert a["regime"] == "pile" and a["pile_fraction"] == pytest.approx(0.8)
-    assert a["regime_counts"] == {"pile": 4, "partial": 1, "column": 0, "layer": 0}
+    assert a["regime_counts"] == {"pile": 4, "partial": 1, "column": 0, "layer": 0, "edge": 0}
     assert a["height_ratio_mean"] == pytest.approx((4 * 0.5 + 0.9) / 5)
     assert a["uncertainty_note"] == ""
 

@@ -8,9 +8,10 @@ import pytest
 
 from flexchain_tools.cli import main
 from flexchain_tools.dump import DumpError, dump_steps, read_snapshot
-from flexchain_tools.repose import (COLUMN, LAYER, PARTIAL, PILE, HeapCriteria, ShapeFeatures,
-                                    classify_regime, measure_heap, surface_profile)
-from repose_reference import DIAMETER, cone, cylinder_fill, dump_text, frustum
+from flexchain_tools.repose import (COLUMN, EDGE, LAYER, PARTIAL, PILE, HeapCriteria,
+                                    ShapeFeatures, classify_regime, measure_heap, surface_profile)
+from repose_reference import (DIAMETER, cone, cut_at_edge, cylinder_fill, dump_text, frustum,
+                              with_toe_layer)
 
 
 @pytest.mark.parametrize("angle", [15, 20, 25, 30, 40, 50, 60])
@@ -129,6 +130,44 @@ def test_too_few_beads_are_no_pile():
     assert m.regime == LAYER and "too few beads" in m.reason
 
 
+@pytest.mark.parametrize("layers", [1, 2])
+def test_a_cone_with_a_toe_layer_on_a_wide_base_is_a_free_pile(layers):
+    frame = with_toe_layer(cone(30, 0.045, seed=5), 0.055, layers, seed=6)
+    m = measure_heap(frame, base_z=0.0, disk_radius=0.06, n_lost=0)
+    assert m.regime == PILE, m.reason
+    assert m.angle_deg == pytest.approx(30, abs=1.0)
+    # the footprint is the cone's (its surface above the toe level), not the toe layer's
+    assert m.footprint_radius_m < 0.045 < m.footprint_reach_m + 0.01 < 0.055
+    result = m.to_dict()
+    assert result["disk_radius_m"] == 0.06 and result["n_beads_lost"] == 0
+    assert result["edge_clearance_diameters"] == pytest.approx(
+        (0.06 - m.footprint_reach_m) / DIAMETER)
+
+
+def test_a_cone_cut_off_by_the_base_edge_is_held_by_it():
+    whole = cone(30, 0.05, seed=7)
+    frame = cut_at_edge(whole, 0.04)
+    m = measure_heap(frame, base_z=0.0, disk_radius=0.04)
+    assert m.regime == EDGE and "its footprint comes within" in m.reason, m.reason
+    assert m.angle_deg is None and m.flank_slope_deg == pytest.approx(30, abs=1.5)
+    assert 0.04 - 2 * DIAMETER < m.footprint_reach_m <= 0.04
+    lost = len(whole) - len(frame)
+    counted = measure_heap(frame, base_z=0.0, disk_radius=0.04, n_lost=lost)
+    assert counted.regime == EDGE and "of the beads fell over it" in counted.reason
+    assert counted.features.lost_fraction == pytest.approx(lost / len(whole))
+    # a method that measures heaps held by their base (a fixed-base heap) takes its angle
+    fixed = measure_heap(frame, base_z=0.0, disk_radius=0.04, n_lost=lost,
+                         criteria=HeapCriteria(fixed_base=True))
+    assert fixed.regime == PILE and fixed.angle_deg == pytest.approx(30, abs=1.5)
+
+
+def test_a_spread_three_beads_high_over_80_mm_is_a_layer():
+    frame = cylinder_fill(0.08, 2 * DIAMETER, seed=9)
+    m = measure_heap(frame, base_z=0.0, disk_radius=0.1, n_lost=0)
+    assert m.regime == LAYER and "3.0 bead diameters high, below 5" in m.reason, m.reason
+    assert m.angle_deg is None
+
+
 def features(**changes):
     """The features of a measured cone of 30 deg, with `changes`."""
     base = dict(n_beads=5000, height_diameters=15.0, plateau_ratio=0.3, slenderness=0.75,
@@ -159,6 +198,15 @@ def features(**changes):
               height_ratio=0.51), PARTIAL),
     (features(plateau_ratio=0.63, slenderness=2.33, n_sectors_fitted=0, flank_slope_deg=None,
               height_ratio=0.49), PARTIAL),
+    # single beads poured onto a bare disk of 40 mm: a spread 3.4 beads high, 47% lost
+    (features(height_diameters=3.4, plateau_ratio=0.1, slenderness=0.17, flank_slope_deg=5.7,
+              lost_fraction=0.47, edge_clearance_diameters=0.5), LAYER),
+    # M = 12 poured onto the same disk: a cone whose toe reaches the rim, 9% lost
+    (features(height_diameters=14.0, flank_slope_deg=41.7, lost_fraction=0.09,
+              edge_clearance_diameters=0.5), EDGE),
+    # single beads poured onto the rough base of 62.8 mm: 7.6 beads high, 0.4% lost
+    (features(height_diameters=7.6, flank_slope_deg=17.2, lost_fraction=0.004,
+              edge_clearance_diameters=6.0), PILE),
     # a low cone of 720 single beads (quick preset, H/D 1.0)
     (features(plateau_ratio=0.05, slenderness=0.36, flank_slope_deg=15.0, height_ratio=0.50),
      PILE),
@@ -170,7 +218,11 @@ def test_the_real_shapes_get_their_regime(shape, regime):
 @pytest.mark.parametrize("changes, regime, words", [
     ({}, PILE, ""),
     ({"n_beads": 49}, LAYER, "too few beads for a heap (49 < 50)"),
-    ({"height_diameters": 2.9}, LAYER, "2.9 bead diameters high, below 3"),
+    ({"height_diameters": 4.9}, LAYER, "4.9 bead diameters high, below 5"),
+    ({"lost_fraction": 0.0101}, EDGE, "1.0% of the beads fell over it (more than 1%)"),
+    ({"lost_fraction": 0.01}, PILE, ""),
+    ({"edge_clearance_diameters": 1.9}, EDGE, "within 1.9 bead diameters of it (less than 2)"),
+    ({"edge_clearance_diameters": 2.0}, PILE, ""),
     ({"plateau_ratio": 0.46}, PARTIAL, "flat top spans 0.46 of its footprint radius (above 0.45)"),
     ({"plateau_ratio": 0.6, "height_ratio": 0.9}, COLUMN, "0.90 of its settled height"),
     ({"plateau_ratio": 0.6, "height_ratio": 0.89}, PARTIAL, "below 0.9"),
@@ -188,6 +240,9 @@ def test_the_thresholds_are_parameters():
     shape = features(plateau_ratio=0.5)
     assert classify_regime(shape)[0] == PARTIAL
     assert classify_regime(shape, HeapCriteria(max_pile_plateau=0.55))[0] == PILE
+    held = features(lost_fraction=0.2, edge_clearance_diameters=0.0)
+    assert classify_regime(held)[0] == EDGE
+    assert classify_regime(held, HeapCriteria(fixed_base=True))[0] == PILE
 
 
 # --- the dump reader ---------------------------------------------------------------------------
@@ -276,6 +331,24 @@ def test_repose_command_prints_json_and_writes_profile_and_picture(tmp_path, cap
     profile = pd.read_csv(run_dir / "profile.csv")
     assert {"sector", "r_m", "z_m", "flank"} <= set(profile.columns) and profile["flank"].any()
     assert json.loads((run_dir / "repose.json").read_text()) == result
+
+
+def test_repose_command_knows_the_base_edge_and_the_lost_beads(tmp_path, capsys):
+    heap = cut_at_edge(cone(30, 0.05, seed=10), 0.04)
+    fallen = cylinder_fill(0.01, DIAMETER, seed=11).assign(z=-0.019)
+    frame = pd.concat([heap, fallen], ignore_index=True)
+    frame.index = pd.RangeIndex(1, len(frame) + 1, name="id")
+    path = write(tmp_path, dump_text({100: frame}))
+    assert main(["repose", str(path), "--base-z", "0", "--disk-radius", "0.04",
+                 "--lost-below", "0"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["regime"] == "edge" and result["angle_of_repose_deg"] is None
+    assert result["n_beads_lost"] == len(fallen) and result["n_beads"] == len(heap)
+    assert result["disk_radius_m"] == 0.04 and result["fixed_base"] is False
+    assert main(["repose", str(path), "--base-z", "0", "--disk-radius", "0.04",
+                 "--lost-below", "0", "--fixed-base"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["regime"] == "pile" and result["angle_of_repose_deg"] == pytest.approx(30, abs=1.5)
 
 
 def test_repose_command_reports_a_column_for_the_chosen_step(tmp_path, capsys):

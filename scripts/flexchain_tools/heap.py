@@ -24,7 +24,7 @@ from flexchain_tools.checkout import INPUTS
 from flexchain_tools.deck_runner import (liggghts_version, next_log_name, readable_restart,
                                          resume_points, run_deck)
 from flexchain_tools.errors import UserError
-from flexchain_tools.heap_case import HeapCase, case_record
+from flexchain_tools.heap_case import HeapCase, PourGeometry, case_record
 from flexchain_tools.heap_prepare import prepare
 from flexchain_tools.presets import bead_diameter
 from flexchain_tools.repose_report import analyse_dump
@@ -123,16 +123,18 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
         sum(steps * (atoms - fixed) for _, _, steps, atoms in loops) / timings["liggghts_s"])
 
     t0 = time.monotonic()
-    # In the pour, beads that rolled off the disk lie on the catch plane: not part of the heap.
-    min_z = 0.0 if case.protocol == "pour" else None
     settled = settled_column(out_dir)
     if case.protocol == "lift" and settled is None:
         raise UserError(f"no log in {out_dir} reports the settled column: the deck is not "
                         f"{INPUTS / 'in.heap_lift'} of this version")
     # Heights count from the base's top: the plate, or the rough base's layer of beads on it.
     base_z = bead_diameter() if case.base == "rough" else 0.0
-    measurement = analyse_dump(out_dir / "final.dump", out_dir, min_z=min_z, base_z=base_z,
-                               settled_height=settled["settled_height_m"] if settled else None)
+    # The pour's base is a disk at z = 0: beads below it fell over its edge onto the catch plane.
+    disk_radius, lost_below_z = ((PourGeometry.of(case).base_radius, 0.0)
+                                 if case.protocol == "pour" else (None, None))
+    measurement = analyse_dump(out_dir / "final.dump", out_dir, base_z=base_z,
+                               settled_height=settled["settled_height_m"] if settled else None,
+                               disk_radius=disk_radius, lost_below_z=lost_below_z)
     if settled:
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)
         radius = float(prepared["variables"]["cylinder_radius"])

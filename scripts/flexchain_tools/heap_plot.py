@@ -39,6 +39,10 @@ def plot_heap(frame, measurement, path, title=None):
         beads.set_facecolor("tab:blue")
     side.add_collection(beads)
     side.autoscale_view()
+    if m.disk_radius_m is not None:   # the finite base's edge, as far as x goes from the axis
+        for edge in (-m.disk_radius_m - m.centre[0], m.disk_radius_m - m.centre[0]):
+            side.axvline(edge * 1e3, color="0.4", ls=":", lw=1)
+        prof.axvline((m.disk_radius_m - math.hypot(*m.centre)) * 1e3, color="0.4", ls=":", lw=1)
     side.set_xlabel("x - x_axis (mm)")
     side.set_ylabel("height above base (mm)")
     side.set_aspect("equal")
@@ -69,6 +73,8 @@ def plot_heap(frame, measurement, path, title=None):
         headline = (f"pile: angle of repose {m.angle_deg:.1f} ± {m.angle_std_deg:.1f} deg, "
                     f"height {m.height_m * 1e3:.1f} mm, base radius {m.base_radius_m * 1e3:.1f} mm,"
                     f" {m.n_beads} beads")
+        if m.n_beads_lost is not None:
+            headline += f", {m.n_beads_lost} lost over the base's edge"
     else:
         slope = "" if m.flank_slope_deg is None else \
             f", flank slope {m.flank_slope_deg:.1f} deg (not an angle of repose)"

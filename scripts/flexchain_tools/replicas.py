@@ -17,14 +17,15 @@ from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import run_heap
 from flexchain_tools.heap_case import HeapCase, case_record
-from flexchain_tools.repose import COLUMN, LAYER, PARTIAL, PILE, REGIMES
+from flexchain_tools.repose import COLUMN, EDGE, LAYER, PARTIAL, PILE, REGIMES
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.
 RECORD_FIELDS = ("regime", "regime_reason", "angle_of_repose_deg", "angle_std_deg",
                  "flank_slope_deg", "height_ratio", "plateau_ratio", "settled_aspect_ratio",
-                 "settled_packing", "height_m", "base_radius_m", "n_sectors_fitted", "n_beads")
+                 "settled_packing", "height_m", "base_radius_m", "n_sectors_fitted", "n_beads",
+                 "footprint_radius_m", "disk_radius_m", "n_beads_lost")
 # The order in which a tie between regimes is decided: a tie is never a pile.
-TIE_ORDER = (COLUMN, PARTIAL, LAYER, PILE)
+TIE_ORDER = (COLUMN, PARTIAL, LAYER, EDGE, PILE)
 NO_UNCERTAINTY = "fewer than 2 pile replicas: no uncertainty"
 
 

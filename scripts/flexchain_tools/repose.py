@@ -14,10 +14,12 @@
    least half of the sectors have one.
 4. Regime. The shape is classified (classify_regime) as a `pile` (a cone: the angle of repose),
    `partial` (a slumped column or frustum with a wide flat top: its flank slope is reported but it
-   is not an angle of repose), `column` (still standing) or `layer` (flat and low), from the
-   plateau ratio, the slenderness, the fitted sectors and, when the settled column's height is
-   known, the height ratio. Only a pile's flank slope is an angle of repose. The thresholds are
-   HeapCriteria's; docs/repose.md says how each was chosen.
+   is not an angle of repose), `column` (still standing), `layer` (flat and low) or `edge` (held
+   by the base's edge, or lost beads over it), from the plateau ratio, the slenderness, the fitted
+   sectors, when the settled column's height is known the height ratio, and when the base's
+   radius is known the footprint's reach and the beads lost over the edge. Only a pile's flank
+   slope is an angle of repose. The thresholds are HeapCriteria's; docs/repose.md says how each
+   was chosen.
 """
 import math
 from dataclasses import dataclass, field
@@ -26,8 +28,8 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-PILE, PARTIAL, COLUMN, LAYER = "pile", "partial", "column", "layer"
-REGIMES = (PILE, PARTIAL, COLUMN, LAYER)
+PILE, PARTIAL, COLUMN, LAYER, EDGE = "pile", "partial", "column", "layer", "edge"
+REGIMES = (PILE, PARTIAL, COLUMN, LAYER, EDGE)
 
 
 @dataclass(frozen=True)
@@ -42,7 +44,8 @@ class HeapCriteria:
     min_flank_bins: int = 3                 # a sector's flank needs this many bins for a fit
     # --- regime thresholds ---
     min_beads: int = 50                     # fewer: a layer (nothing to measure)
-    min_height_diameters: float = 3.0       # lower: a layer
+    min_height_diameters: float = 5.0       # lower: a layer (a spread of free beads measured
+                                            # 3.4, the lowest pile measured 7.6)
     max_pile_plateau: float = 0.45          # wider flat top: not a cone (cones 0.12-0.38,
                                             # a slumped column 0.52)
     min_flat_top_plateau: float = 0.6       # a column's or a layer's flat top (slumped 0.52,
@@ -52,6 +55,12 @@ class HeapCriteria:
                                             # (a slumped column kept 0.77)
     min_column_slenderness: float = 0.5     # height / footprint radius: a flat top lower than
                                             # this is a layer
+    # --- the base's edge (when the base's radius is known) ---
+    max_lost_fraction: float = 0.01         # more beads lost over the edge: held by the edge
+    min_edge_clearance_diameters: float = 2.0   # a footprint closer to the edge (one surface
+                                            # column) reaches it
+    fixed_base: bool = False                # the method measures a heap held by its base's
+                                            # edge (a fixed-base heap): no edge regime
 
 
 @dataclass(frozen=True)
@@ -65,6 +74,8 @@ class ShapeFeatures:
     n_sectors_fitted: int
     flank_slope_deg: Optional[float]        # mean over the fitted sectors
     height_ratio: Optional[float] = None    # height / settled column height, if known
+    edge_clearance_diameters: Optional[float] = None   # from the footprint to the base's edge
+    lost_fraction: Optional[float] = None   # beads lost over the base's edge / all beads
 
 
 def classify_regime(f: ShapeFeatures, c: HeapCriteria = HeapCriteria()) -> tuple:
@@ -79,6 +90,15 @@ def classify_regime(f: ShapeFeatures, c: HeapCriteria = HeapCriteria()) -> tuple
     if f.height_diameters < c.min_height_diameters:
         return LAYER, (f"flat layer: {f.height_diameters:.1f} bead diameters high, below "
                        f"{c.min_height_diameters:g}")
+    if not c.fixed_base:
+        if f.lost_fraction is not None and f.lost_fraction > c.max_lost_fraction:
+            return EDGE, (f"held by the base's edge: {100 * f.lost_fraction:.1f}% of the beads "
+                          f"fell over it (more than {100 * c.max_lost_fraction:g}%)")
+        if (f.edge_clearance_diameters is not None
+                and f.edge_clearance_diameters < c.min_edge_clearance_diameters):
+            return EDGE, (f"held by the base's edge: its footprint comes within "
+                          f"{f.edge_clearance_diameters:.1f} bead diameters of it (less than "
+                          f"{c.min_edge_clearance_diameters:g})")
     if f.n_sectors_fitted < math.ceil(f.n_sectors / 2):
         flank, edge = False, (f"no flank: only {f.n_sectors_fitted} of {f.n_sectors} sectors "
                               f"have a falling flank of at least {c.min_flank_bins} bins")
@@ -125,6 +145,10 @@ class HeapMeasurement:
     diameter: float                         # m, the median bead diameter
     features: ShapeFeatures
     settled_height_m: Optional[float]       # the settled column's height, if known
+    footprint_radius_m: float               # mean over the sectors of the footprint's radius
+    footprint_reach_m: float                # the footprint's farthest point from the base's axis
+    disk_radius_m: Optional[float]          # the base's radius, if known
+    n_beads_lost: Optional[int]             # beads lost over the base's edge, if counted
     sectors: pd.DataFrame = field(repr=False)   # one row per sector: its fit
     profile: pd.DataFrame = field(repr=False)   # one row per (sector, radial bin)
 
@@ -165,6 +189,12 @@ class HeapMeasurement:
             "slenderness": f.slenderness,
             "height_ratio": f.height_ratio,
             "settled_height_m": self.settled_height_m,
+            "disk_radius_m": self.disk_radius_m,
+            "footprint_radius_m": self.footprint_radius_m,
+            "footprint_reach_m": self.footprint_reach_m,
+            "edge_clearance_diameters": f.edge_clearance_diameters,
+            "n_beads_lost": self.n_beads_lost,
+            "lost_fraction": f.lost_fraction,
         }
 
 
@@ -256,13 +286,26 @@ def fit_flank(sector_profile, height, cap_fraction=0.8, toe_fraction=0.2, toe_he
     return result
 
 
+def footprint_reach(sectors: pd.DataFrame, centre, base_centre) -> float:
+    """The largest distance (m) from `base_centre` of the sectors' footprint points (each at its
+    footprint radius from the heap axis `centre`, in the direction of its sector's centre)."""
+    phi = np.radians(sectors["sector_centre_deg"].to_numpy(float))
+    r = sectors["footprint_m"].fillna(0.0).to_numpy(float)
+    x = centre[0] - base_centre[0] + r * np.cos(phi)
+    y = centre[1] - base_centre[1] + r * np.sin(phi)
+    return float(np.hypot(x, y).max())
+
+
 def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
-                 default_radius=1e-3, settled_height=None) -> HeapMeasurement:
+                 default_radius=1e-3, settled_height=None, disk_radius=None,
+                 base_centre=(0.0, 0.0), n_lost=None) -> HeapMeasurement:
     """Measure the heap in `frame` (columns x, y, z and optionally radius, in m).
 
     `centre` is the (x, y) of the heap axis (default: heap_centre), `base_z` the floor height
     (default: the lowest bead bottom), `settled_height` the height (m) of the column the heap
-    came from, if known: it gives the height ratio.
+    came from, if known: it gives the height ratio. `disk_radius` (m) is the radius of the base
+    around `base_centre`, if it is finite: it gives the footprint's clearance from its edge.
+    `n_lost` is the number of beads that fell over that edge (not in `frame`), if counted.
     """
     radius = _bead_radius(frame, default_radius)
     n_beads = len(frame)
@@ -298,6 +341,7 @@ def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
         "n_points", "r_min_m", "r_max_m", "cap_radius_m", "footprint_m"])
 
     footprint = sectors["footprint_m"].mean()
+    reach = footprint_reach(sectors, centre, base_centre)
     fitted = sectors["angle_deg"].dropna()
     # The flank slope and base radius once at least half of the sectors have a flank.
     measurable = len(fitted) >= math.ceil(criteria.n_sectors / 2)
@@ -309,8 +353,10 @@ def measure_heap(frame, centre=None, base_z=None, criteria=HeapCriteria(),
         plateau_ratio=float(sectors["cap_radius_m"].mean() / footprint) if footprint > 0 else None,
         slenderness=float(height / footprint) if footprint > 0 else None,
         n_sectors=criteria.n_sectors, n_sectors_fitted=int(len(fitted)), flank_slope_deg=slope,
-        height_ratio=None if settled_height is None else height / settled_height)
+        height_ratio=None if settled_height is None else height / settled_height,
+        edge_clearance_diameters=None if disk_radius is None else (disk_radius - reach) / diameter,
+        lost_fraction=None if n_lost is None else n_lost / (n_beads + n_lost))
     regime, reason = classify_regime(features, criteria)
     return HeapMeasurement(regime, reason, slope, slope_std, height, base_radius, n_beads,
-                           tuple(centre), base_z, diameter, features, settled_height, sectors,
-                           profile)
+                           tuple(centre), base_z, diameter, features, settled_height,
+                           float(footprint), reach, disk_radius, n_lost, sectors, profile)

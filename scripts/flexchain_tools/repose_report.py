@@ -9,14 +9,17 @@ from flexchain_tools.repose import HeapCriteria, measure_heap
 from flexchain_tools.rough_base import BASE_MOLECULE
 
 
-def analyse_dump(dump, out_dir=None, step=None, types=None, min_z=None, centre=None,
-                 base_z=None, criteria=HeapCriteria(), settled_height=None) -> dict:
+def analyse_dump(dump, out_dir=None, step=None, types=None, centre=None, base_z=None,
+                 criteria=HeapCriteria(), settled_height=None, disk_radius=None,
+                 lost_below_z=None) -> dict:
     """The regime and angle-of-repose result of one snapshot (the last by default) of a dump.
 
-    types keeps only those atom types; min_z keeps only beads whose centre is above it (e.g. the
-    beads on a pour's disk, not those that fell off it); settled_height (m), the height of the
-    column the heap came from, gives the height ratio. Writes the report files into out_dir
-    (default: the dump's folder), each complete or not at all."""
+    types keeps only those atom types; settled_height (m), the height of the column the heap
+    came from, gives the height ratio. disk_radius (m) is the radius of a finite base centred on
+    x = y = 0: the heap's footprint must keep clear of its edge. Beads whose centre lies below
+    lost_below_z (m) fell over that edge: they are counted as lost and are no part of the heap.
+    Writes the report files into out_dir (default: the dump's folder), each complete or not at
+    all."""
     dump = Path(dump)
     snapshot = read_snapshot(dump, step)
     frame = snapshot.atoms
@@ -28,15 +31,20 @@ def analyse_dump(dump, out_dir=None, step=None, types=None, min_z=None, centre=N
             raise UserError(f"{dump} has no type column, so --types cannot select beads")
         frame = frame[frame["type"].isin(types)]
         selection.append(f"of type {' '.join(map(str, types))}")
-    if min_z is not None:
-        frame = frame[frame["z"] > min_z]
-        selection.append(f"above z = {min_z} m")
+    n_lost = None
+    if lost_below_z is not None:
+        on_base = frame["z"] >= lost_below_z
+        n_lost = int((~on_base).sum())
+        frame = frame[on_base]
+        selection.append(f"above z = {lost_below_z} m")
     if frame.empty:
         raise UserError(f"{dump}: step {snapshot.step} holds no beads {' '.join(selection)}")
     measurement = measure_heap(frame, centre=centre, base_z=base_z, criteria=criteria,
-                               settled_height=settled_height)
+                               settled_height=settled_height, disk_radius=disk_radius,
+                               n_lost=n_lost)
     out_dir = Path(out_dir) if out_dir else dump.resolve().parent
-    result = {"dump": str(dump), "step": snapshot.step, **measurement.to_dict()}
+    result = {"dump": str(dump), "step": snapshot.step, **measurement.to_dict(),
+              "fixed_base": criteria.fixed_base}
     with atomic_path(out_dir / "profile.csv") as temporary:
         measurement.profile.to_csv(temporary, index=False)
     from flexchain_tools.heap_plot import plot_heap   # matplotlib only when it is needed

@@ -24,7 +24,8 @@ RESULT_COLUMNS = GRID_COLUMNS + [
     "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
     "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
-    "base_radius_m", "n_sectors_fitted", "regime_reason", "run_dir", "error"]
+    "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
+    "regime_reason", "run_dir", "error"]
 # Parameters the angle is plotted against when a sweep varies them, with their axis labels.
 PLOTTED = {"chain_length": "chain length M (beads)", "mu": "friction coefficient mu",
            "n_beads": "beads", "lift_speed": "lift speed (m/s)",

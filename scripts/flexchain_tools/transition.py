@@ -98,7 +98,7 @@ def plot_transition(table: pd.DataFrame, critical: dict, path):
     axes.set_xscale("log")
     axes.set_xlabel("aspect ratio H/D of the settled column")
     axes.set_ylabel("height ratio (heap / settled column)")
-    axes.set_title("filled: piles; open: partial, column or layer; dotted: half are piles",
+    axes.set_title("filled: piles; open: partial, column, layer or edge; dotted: half are piles",
                    fontsize=9)
     if not table.empty:
         axes.legend(fontsize=8)

@@ -81,8 +81,8 @@ def register(subparsers):
     parser = subparsers.add_parser(
         "heap", help="build chains, form a heap, measure its regime and angle of repose",
         description="Build chains, run inputs/in.heap_<protocol> under mpirun, classify the heap "
-                    "at rest (pile, partial, column or layer), measure the angle of repose of a "
-                    "pile and write summary.json in the run folder.")
+                    "at rest (pile, partial, column, layer or edge), measure the angle of repose "
+                    "of a pile and write summary.json in the run folder.")
     add_case_options(parser)
     parser.add_argument("--replicas", type=int, default=1, metavar="K",
                         help="run K chain seeds (seed, seed + 1, ...), each in a sub-folder "
@@ -148,6 +148,11 @@ def print_outputs(outputs):
     """One line: the regime and, for a pile, its angle; plainly not an angle otherwise."""
     ratio = outputs.get("height_ratio")
     height = f", height ratio {ratio:.2f}" if ratio is not None else ""
+    lost = outputs.get("n_beads_lost")
+    if lost is not None:
+        height += (f", footprint out to {1e3 * outputs['footprint_reach_m']:.1f} mm on a base of "
+                   f"{1e3 * outputs['disk_radius_m']:.1f} mm radius, {lost} beads lost over its "
+                   "edge")
     if outputs["regime"] == PILE:
         print(f"pile: angle of repose {outputs['angle_of_repose_deg']:.1f} +- "
               f"{outputs['angle_std_deg']:.1f} deg over the sectors, height "

@@ -12,10 +12,12 @@ Measure the heap in one snapshot of a LIGGGHTS text dump (dump custom with at le
 radius and mol are used when present). The free surface is found in azimuthal sectors around
 the heap axis, a line is fitted to each sector's flank between the top cap and the toe, and the
 flank slope is the mean +- standard deviation over the sectors. The shape's regime is pile,
-partial (a slumped column or frustum), column (standing) or layer; only a pile's flank slope is
-an angle of repose (see docs/repose.md). Prints JSON on stdout: regime, regime_reason,
-angle_of_repose_deg and angle_std_deg (null unless a pile), flank_slope_deg, plateau_ratio,
-height_ratio (with --settled-height), height_m, base_radius_m, n_beads, ...
+partial (a slumped column or frustum), column (standing), layer or edge (held by the edge of a
+finite base, --disk-radius); only a pile's flank slope is an angle of repose (see
+docs/repose.md). Prints JSON on stdout: regime, regime_reason, angle_of_repose_deg and
+angle_std_deg (null unless a pile), flank_slope_deg, plateau_ratio, height_ratio (with
+--settled-height), height_m, base_radius_m (the fitted cone's), footprint_radius_m,
+disk_radius_m, n_beads_lost (with --lost-below), n_beads, ...
 Writes profile.csv (the surface per sector and radial bin), heap.png (side view coloured by chain,
 with the fitted flanks) and repose.json into the dump's folder, or into --out.
 """
@@ -43,6 +45,19 @@ def register(subparsers):
                         help="height (m) of the settled column the heap came from; gives the "
                              "height ratio, which tells a standing column from a slumped one "
                              "(default: unknown, the regime follows from the shape alone)")
+    parser.add_argument("--disk-radius", type=float, metavar="R",
+                        help="radius (m) of the finite base the heap stands on, centred on x = y "
+                             "= 0: a heap whose footprint comes within "
+                             f"{defaults.min_edge_clearance_diameters:g} bead diameters of its "
+                             "edge is held by it (regime edge) (default: an unbounded floor)")
+    parser.add_argument("--lost-below", type=float, metavar="Z",
+                        help="beads whose centre lies below Z (m) fell over the base's edge: they "
+                             "are counted as lost and left out; more than "
+                             f"{100 * defaults.max_lost_fraction:g}%% lost is regime edge (the "
+                             "pour's disk: 0) (default: none counted)")
+    parser.add_argument("--fixed-base", action="store_true",
+                        help="the method measures a heap held by its base's edge (a fixed-base "
+                             "heap): no edge regime, the flank slope of such a heap is its angle")
     parser.add_argument("--sectors", type=int, default=defaults.n_sectors,
                         help="number of azimuthal sectors (default %(default)s)")
     parser.add_argument("--cap-fraction", type=float, default=defaults.cap_fraction,
@@ -63,10 +78,13 @@ def run(args, extra):
     if args.settled_height is not None and not args.settled_height > 0:
         raise UserError(f"--settled-height must be a positive height in m, got "
                         f"{args.settled_height}")
+    if args.disk_radius is not None and not args.disk_radius > 0:
+        raise UserError(f"--disk-radius must be a positive radius in m, got {args.disk_radius}")
     criteria = HeapCriteria(n_sectors=args.sectors, cap_fraction=args.cap_fraction,
-                            toe_fraction=args.toe_fraction)
+                            toe_fraction=args.toe_fraction, fixed_base=args.fixed_base)
     result = analyse_dump(args.dump, args.out, step=args.step, types=args.types,
                           centre=args.centre, base_z=args.base_z, criteria=criteria,
-                          settled_height=args.settled_height)
+                          settled_height=args.settled_height, disk_radius=args.disk_radius,
+                          lost_below_z=args.lost_below)
     print(json.dumps(result, indent=2))
     return 0
