@@ -149,21 +149,20 @@ def print_outputs(outputs):
     ratio = outputs.get("height_ratio")
     height = f", height ratio {ratio:.2f}" if ratio is not None else ""
     lost = outputs.get("n_beads_lost")
-    if lost is not None:
-        height += (f", footprint out to {1e3 * outputs['footprint_reach_m']:.1f} mm on a base of "
-                   f"{1e3 * outputs['disk_radius_m']:.1f} mm radius, {lost} beads lost over its "
-                   "edge")
+    base = "" if lost is None else (
+        f"; footprint out to {1e3 * outputs['footprint_reach_m']:.1f} mm on a base of "
+        f"{1e3 * outputs['disk_radius_m']:.1f} mm, {lost} beads lost over its edge")
     if outputs["regime"] == PILE:
         print(f"pile: angle of repose {outputs['angle_of_repose_deg']:.1f} +- "
               f"{outputs['angle_std_deg']:.1f} deg over the sectors, height "
-              f"{1e3 * outputs['height_m']:.1f} mm, base radius "
+              f"{1e3 * outputs['height_m']:.1f} mm, cone base radius "
               f"{1e3 * outputs['base_radius_m']:.1f} mm{height}, plateau ratio "
-              f"{outputs['plateau_ratio']:.2f}")
+              f"{outputs['plateau_ratio']:.2f}{base}")
         return
     slope = outputs.get("flank_slope_deg")
     slope = f"; flank slope {slope:.1f} deg, NOT an angle of repose" if slope is not None else ""
     print(f"{outputs['regime']}: not a pile, no angle of repose ({outputs['regime_reason']})"
-          f"{slope}{height}")
+          f"{slope}{height}{base}")
 
 
 def print_aggregate(aggregate):
