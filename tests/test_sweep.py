@@ -126,6 +126,14 @@ def test_the_grid_is_the_product_of_every_list(tmp_path, fake):
     assert "lift-M12-mu0.3-quick-N1440-v0.2-ar2" in names and len(names) == 8
 
 
+def test_beads_that_follow_the_chain_length_make_no_curve_of_their_own(tmp_path, fake):
+    out = tmp_path / "by-M"
+    assert main(["sweep", "--chain-length", "1", "12", "--replicas", "1", "--out", str(out)]) == 0
+    results = pd.read_csv(out / "results.csv")
+    assert sorted(results["n_beads"].unique()) == [4800, 9600]   # the default preset's, by M
+    assert sorted(p.name for p in out.glob("*.png")) == ["repose_vs_M.png"]
+
+
 def test_each_case_has_its_own_folder_name():
     base = make_case("lift", 12, 0.3, "default")
     assert case_dir("s", base).name == "lift-M12-mu0.3-default"

@@ -122,12 +122,20 @@ def varied(results: pd.DataFrame) -> list:
     return [c for c in PLOTTED if results[c].nunique(dropna=True) > 1]
 
 
+def varied_apart_from(results: pd.DataFrame, x: str) -> list:
+    """The varied grid columns other than `x` that take more than one value at some value of
+    `x`: those that make separate curves. A column that follows from `x` (the default preset's
+    beads follow the chain length) makes none."""
+    return [c for c in varied(results)
+            if c != x and results.groupby(x)[c].nunique(dropna=True).max() > 1]
+
+
 def draw_sweep_plots(results: pd.DataFrame, out_dir) -> list:
     """repose_vs_M.png (always), and repose_vs_<parameter>.png for each other parameter the
     sweep varies: the mean angle of each case that is a pile, +- its standard error over the
     pile replicas, one curve per combination of the other varied parameters. Returns the paths."""
     aggregates = results[results["row"] == "aggregate"]
-    others = [c for c in varied(aggregates) if c != "chain_length"]
+    others = varied_apart_from(aggregates, "chain_length")
     paths = [_plot_angle_against(aggregates, "chain_length", Path(out_dir) / "repose_vs_M.png")]
     for column in others:
         paths.append(_plot_angle_against(aggregates, column,
@@ -140,7 +148,7 @@ def _plot_angle_against(aggregates, x, path) -> Path:
 
     figure, axes = new_figure()
     piles = aggregates[aggregates["regime"] == PILE]
-    curves = [c for c in varied(aggregates) if c != x]
+    curves = varied_apart_from(aggregates, x)
     groups = piles.groupby(curves, dropna=False) if curves else [((), piles)]
     for values, group in groups:
         values = values if isinstance(values, tuple) else (values,)
@@ -149,15 +157,22 @@ def _plot_angle_against(aggregates, x, path) -> Path:
         axes.errorbar(group[x], group["angle_of_repose_deg"],
                       yerr=group["angle_sem_deg"].fillna(0.0), marker="o", capsize=3,
                       label=label)
+        if "n_beads" in varied(aggregates) and "n_beads" not in curves + [x]:
+            for _, point in group.iterrows():   # the beads follow x: name them at each point
+                axes.annotate(f"{point['n_beads']:,.0f} beads",
+                              (point[x], point["angle_of_repose_deg"]),
+                              textcoords="offset points", xytext=(6, -12), fontsize=8)
     span = aggregates[x].max() / aggregates[x].min() if aggregates[x].min() > 0 else 1
     if x != "chain_length" and span >= 8:
         axes.set_xscale("log")
     axes.set_xlabel(PLOTTED[x])
     axes.set_ylabel("angle of repose (deg), mean +- standard error")
-    left_out = len(aggregates) - len(piles)
-    if left_out:
-        axes.set_title(f"{left_out} of {len(aggregates)} cases are not piles: left out",
-                       fontsize=9)
+    left_out = aggregates[aggregates["regime"] != PILE]
+    if not left_out.empty:
+        name = "M" if x == "chain_length" else x
+        cases = ", ".join(f"{name} = {row[x]:g} ({row['regime']})"
+                          for _, row in left_out.iterrows())
+        axes.set_title(f"not piles, left out: {cases}", fontsize=9)
     if curves and not piles.empty:
         axes.legend(fontsize=8)
     figure.tight_layout()
