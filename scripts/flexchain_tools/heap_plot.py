@@ -71,8 +71,8 @@ def plot_heap(frame, measurement, path, title=None):
             side.plot(sign * r * 1e3, (m.diameter / 2 + (m.base_radius_m - r) * slope) * 1e3,
                       "k--", lw=1.5)
         headline = (f"pile: angle of repose {m.angle_deg:.1f} ± {m.angle_std_deg:.1f} deg, "
-                    f"height {m.height_m * 1e3:.1f} mm, base radius {m.base_radius_m * 1e3:.1f} mm,"
-                    f" {m.n_beads} beads")
+                    f"height {m.height_m * 1e3:.1f} mm, cone base radius "
+                    f"{m.base_radius_m * 1e3:.1f} mm, {m.n_beads} beads")
         if m.n_beads_lost is not None:
             headline += f", {m.n_beads_lost} lost over the base's edge"
     else:
