@@ -1,8 +1,8 @@
 """The settled packing that every case of `flexchain bench` starts from, built once and cached.
 
 Chains of M beads grow in a square box (chain_builder) and settle under gravity onto the floor,
-between the box's four side walls, with inputs/bench/in.bench: first soft (heap.SETTLE_KN = 1e4 N/m,
-dt = 8.1e-6 s; a static overlap is then about 4e-7 m under a dozen layers), then for
+between the box's four side walls, with inputs/bench/in.bench: first soft (presets.SETTLE_KN =
+1e4 N/m, dt = 8.1e-6 s; a static overlap is then about 4e-7 m under a dozen layers), then for
 STIFF_SETTLE_TIME at the model's own stiffness, which releases the soft overlaps. The unlinked
 cases use a packing of their own (M = 1, as many beads): removing the links from the settled
 chains would release the link tension that holds their contacts (nearly 90% open within 1000
