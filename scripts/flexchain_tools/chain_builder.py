@@ -259,7 +259,8 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
             f"could not place {n_chains} chains of {chain_length} beads in the "
             f"{container.describe()} within {max_rounds} rounds ({grower.placed_beads()} of "
             f"{n_chains * chain_length} beads placed, filling up to {grower.top:.4g} m; random "
-            f"growth reaches a volume fraction of about 0.1 to 0.15); use fewer beads or a "
+            f"growth reaches a volume fraction of at most about 0.3 for free beads and 0.13 to "
+            f"0.16 for chains); use fewer beads or a "
             f"larger container")
     positions = grower.positions.reshape(n_chains, chain_length, 3)
     fill_height = float(positions[..., 2].max() + diameter / 2)
