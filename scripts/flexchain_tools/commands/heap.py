@@ -36,8 +36,9 @@ def add_case_options(parser, lists=(), without=()):
                             help=f"pour: from a hopper through a funnel onto a disk; lift: "
                                  f"settle in a tube and lift it (default {DEFAULT_PROTOCOL})")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
-                        help="quick (about a minute), default (a few thousand beads, minutes), "
-                             "paper (the model's stiffness, for a cluster); see docs/heaps.md")
+                        help="quick (720 beads at 1e5 N/m), default (4,800 beads, 9,600 at "
+                             "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
+                             "for a cluster); see docs/heaps.md")
     option("beads", "--beads", type=int, metavar="N",
            help="number of beads instead of the preset's (whole chains: rounded down to a "
                 "multiple of M)")
