@@ -1,10 +1,17 @@
-"""Every `scripts/flexchain ...` command line in the fenced code blocks of README.md and docs/*.md
-is one that the command line accepts, so that the docs cannot drift from the CLI.
+"""Every `scripts/flexchain ...` command line in the fenced code blocks of README.md,
+BENCHMARKS.md and docs/*.md is one that the command line accepts, so that the docs cannot drift
+from the CLI.
 
 A line with [options] or <placeholders> is a synopsis: each option it names must exist for that
 command (with the choices it lists). Any other line is an example: the real parser must accept
-it as written (nothing runs). Each documented command's --help must work, and every command
-must be documented somewhere.
+it as written. Each documented command's --help must work, and every command must be documented
+somewhere.
+
+The `heap` and `sweep` lines, in code blocks and in inline code, are also run as far as they can
+run without LIGGGHTS: a `heap` line with `--prepare-only` into a temporary folder (it builds the
+chains, the meshes and deck.vars), so that a case the code refuses fails here; a `sweep` line
+the same way if sweep has `--prepare-only`, else through its real parser and the validation of
+every case of its grid. A line with a placeholder (`<...>`, `...`) is skipped, with the reason.
 """
 import argparse
 import contextlib
@@ -16,9 +23,13 @@ from dataclasses import dataclass
 import pytest
 
 from flexchain_tools.cli import COMMAND_MODULES, build_parser, main
+from flexchain_tools.commands.heap import check_replicas
+from flexchain_tools.commands.sweep import grid_cases
+from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import REPO_ROOT
 
-DOCS = [REPO_ROOT / "README.md", *sorted((REPO_ROOT / "docs").glob("*.md"))]
+DOCS = [REPO_ROOT / "README.md", REPO_ROOT / "BENCHMARKS.md",
+        *sorted((REPO_ROOT / "docs").glob("*.md"))]
 PROGRAM = "scripts/flexchain "
 
 
@@ -114,3 +125,126 @@ def test_help_of_each_documented_command(command):
         main([command, "--help"])
     assert done.value.code == 0
     assert out.getvalue().startswith(f"usage: scripts/flexchain {command}")
+
+
+# --- the heap and sweep lines, run as far as they run without LIGGGHTS ----------------------
+
+RUN_COMMANDS = ("heap", "sweep")
+PLACEHOLDER = re.compile(r"<[^<>]*>|\.\.\.|\[")
+INLINE = re.compile(r"`(" + re.escape(PROGRAM) + r"(?:" + "|".join(RUN_COMMANDS) + r")\b[^`]*)`")
+# Options that choose where and how a folder is written, not the case: the test writes into a
+# fresh temporary folder. `--replicas` is left out of a heap line because --prepare-only
+# prepares one run folder, and replicas differ only in their seed.
+WHERE = {"--out": 1, "--force": 0, "--resume": 0, "--replicas": 1, "--prepare-only": 0}
+# Documented lines known to be refused, in pages another change is rewriting: each fails the
+# last test below once fixed, so that it is taken off this list.
+KNOWN_REFUSED = {
+    "scripts/flexchain heap --preset default -M 12 --aspect-ratio 1.0 --lift-speed 5 "
+    "--prepare-only --out runs/phi-default-M12":
+        "docs/heaps.md (settled packing): the default protocol is the pour, which has no "
+        "aspect ratio; the table's columns were settled by lifts",
+}
+
+
+def inline_lines() -> list:
+    """The heap and sweep command lines in inline code outside the fenced blocks (a span may
+    wrap over lines)."""
+    found = []
+    for path in DOCS:
+        lines = path.read_text().splitlines()
+        in_block = False
+        for index, line in enumerate(lines):
+            fence = line.lstrip().startswith("```")
+            if fence or in_block:
+                lines[index] = ""
+            if fence:
+                in_block = not in_block
+        text = "\n".join(lines)
+        for match in INLINE.finditer(text):
+            found.append(DocLine(str(path.relative_to(REPO_ROOT)),
+                                 text.count("\n", 0, match.start()) + 1,
+                                 " ".join(match.group(1).split())))
+    return found
+
+
+def run_lines() -> list:
+    """Each distinct heap or sweep line of the docs, at its first place."""
+    lines, seen = [], set()
+    for line in LINES + inline_lines():
+        if line.text.split()[1] in RUN_COMMANDS and line.text not in seen:
+            seen.add(line.text)
+            lines.append(line)
+    return lines
+
+
+RUN_LINES = run_lines()
+
+
+def without_where(argv: list) -> list:
+    kept, skip = [], 0
+    for arg in argv:
+        if skip:
+            skip -= 1
+            continue
+        option = arg.split("=", 1)[0]
+        if option in WHERE:
+            skip = WHERE[option] if "=" not in arg else 0
+            continue
+        kept.append(arg)
+    return kept
+
+
+def run_main(argv) -> tuple:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(argv)
+        except SystemExit as refused:
+            code = refused.code
+    return code, out.getvalue() + err.getvalue()
+
+
+def test_the_docs_show_heap_and_sweep_lines_to_run():
+    shown = {line.text.split()[1] for line in RUN_LINES if not PLACEHOLDER.search(line.text)}
+    assert shown == set(RUN_COMMANDS), [str(line) for line in RUN_LINES]
+
+
+@pytest.mark.parametrize("line", RUN_LINES, ids=[f"{line.path}:{line.number}" for line in RUN_LINES])
+def test_a_documented_heap_or_sweep_line_runs_as_far_as_it_can(line, tmp_path):
+    placeholder = PLACEHOLDER.search(line.text)
+    if placeholder:
+        pytest.skip(f"{line}: a placeholder ({placeholder.group(0)!r}), nothing to run")
+    if line.text in KNOWN_REFUSED:
+        pytest.xfail(KNOWN_REFUSED[line.text])   # checked by the test after this one
+    command, *argv = shlex.split(line.text)[1:]
+    parser = subparsers()[command]
+    prepares = any("--prepare-only" in action.option_strings for action in parser._actions)
+    if prepares:
+        out = tmp_path / "run"
+        code, output = run_main([command, *without_where(argv), "--out", str(out),
+                                 "--prepare-only"])
+        assert code == 0, f"{line}: refused with --prepare-only (exit {code}):\n{output}"
+        assert out.is_dir(), f"{line}: --prepare-only wrote no {out}"
+        return
+    stderr = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(stderr):
+            args = build_parser().parse_args([command, *argv])
+        check_replicas(args.replicas)
+        cases = grid_cases(args)
+    except SystemExit as refused:
+        pytest.fail(f"{line}: refused ({refused.code}): {stderr.getvalue().strip()}")
+    except UserError as refused:
+        pytest.fail(f"{line}: refused: {refused}")
+    assert cases, f"{line}: a grid without cases"
+
+
+def test_the_known_refused_lines_are_still_in_the_docs_and_still_refused(tmp_path):
+    """KNOWN_REFUSED is no place to hide a line: each is in the docs and still refused."""
+    texts = {line.text for line in RUN_LINES}
+    for text, why in KNOWN_REFUSED.items():
+        assert text in texts, f"no doc shows {text!r} any more: take it off KNOWN_REFUSED"
+        command, *argv = shlex.split(text)[1:]
+        code, _ = run_main([command, *without_where(argv), "--out", str(tmp_path / "run"),
+                            "--prepare-only"])
+        assert code != 0, f"{text!r} runs now: take it off KNOWN_REFUSED ({why})"
