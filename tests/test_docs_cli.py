@@ -136,15 +136,6 @@ INLINE = re.compile(r"`(" + re.escape(PROGRAM) + r"(?:" + "|".join(RUN_COMMANDS)
 # fresh temporary folder. `--replicas` is left out of a heap line because --prepare-only
 # prepares one run folder, and replicas differ only in their seed.
 WHERE = {"--out": 1, "--force": 0, "--resume": 0, "--replicas": 1, "--prepare-only": 0}
-# Documented lines known to be refused, in pages another change is rewriting: each fails the
-# last test below once fixed, so that it is taken off this list.
-KNOWN_REFUSED = {
-    "scripts/flexchain heap --preset default -M 12 --aspect-ratio 1.0 --lift-speed 5 "
-    "--prepare-only --out runs/phi-default-M12":
-        "docs/heaps.md (settled packing): the default protocol is the pour, which has no "
-        "aspect ratio; the table's columns were settled by lifts",
-}
-
 
 def inline_lines() -> list:
     """The heap and sweep command lines in inline code outside the fenced blocks (a span may
@@ -214,8 +205,6 @@ def test_a_documented_heap_or_sweep_line_runs_as_far_as_it_can(line, tmp_path):
     placeholder = PLACEHOLDER.search(line.text)
     if placeholder:
         pytest.skip(f"{line}: a placeholder ({placeholder.group(0)!r}), nothing to run")
-    if line.text in KNOWN_REFUSED:
-        pytest.xfail(KNOWN_REFUSED[line.text])   # checked by the test after this one
     command, *argv = shlex.split(line.text)[1:]
     parser = subparsers()[command]
     prepares = any("--prepare-only" in action.option_strings for action in parser._actions)
@@ -237,14 +226,3 @@ def test_a_documented_heap_or_sweep_line_runs_as_far_as_it_can(line, tmp_path):
     except UserError as refused:
         pytest.fail(f"{line}: refused: {refused}")
     assert cases, f"{line}: a grid without cases"
-
-
-def test_the_known_refused_lines_are_still_in_the_docs_and_still_refused(tmp_path):
-    """KNOWN_REFUSED is no place to hide a line: each is in the docs and still refused."""
-    texts = {line.text for line in RUN_LINES}
-    for text, why in KNOWN_REFUSED.items():
-        assert text in texts, f"no doc shows {text!r} any more: take it off KNOWN_REFUSED"
-        command, *argv = shlex.split(text)[1:]
-        code, _ = run_main([command, *without_where(argv), "--out", str(tmp_path / "run"),
-                            "--prepare-only"])
-        assert code != 0, f"{text!r} runs now: take it off KNOWN_REFUSED ({why})"

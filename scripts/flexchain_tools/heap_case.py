@@ -15,8 +15,10 @@ PROTOCOLS = ("lift", "pour")
 # The pour's base: a disk with a rough layer of fixed beads on it (rough_base.py), or the bare
 # disk (flat), which has only wall friction: free beads roll off it (docs/heaps.md, "Base").
 BASES = ("rough", "flat")
-# The pour forms a cone at every chain length. A lifted column of chains of 12 beads slumps up to
-# H/D 4 and topples to one side at H/D 8 (sector spread 18-20 deg), see docs/validation.md.
+# The pour forms a free cone of free beads and of chains of 4 and 12 beads (chains of 24 leave
+# its funnel as a plug that stands as a dome, docs/heaps.md). A lifted column of chains of 12
+# beads slumps up to H/D 4 and topples to one side at H/D 8 (sector spread 18-20 deg), see
+# docs/validation.md.
 DEFAULT_PROTOCOL = "pour"
 
 # The packing fraction N V_bead / (pi R^2 H) of a column settled in the lift's tube of radius R,

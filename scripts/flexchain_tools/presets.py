@@ -38,10 +38,11 @@ MAX_RELAX_TIME = 0.1    # s
 
 
 # PROVISIONAL: the settled column's aspect ratio H/D by chain length M, (M, H/D) pairs, for
-# every preset. They must lie above the column-to-pile transition that `scripts/flexchain
-# transition` measures (docs/validation.md); these first values only follow the two facts known
-# so far: at M = 12, H/D 1.0 slumps (plateau 0.52) and H/D 8.7 collapses, and at M = 24 H/D 1.0
-# stands. Replace them with the measured values.
+# every preset. The measured transition (`scripts/flexchain transition`, 2,400 beads,
+# docs/validation.md) puts the critical H/D at 7.9 for M = 12 and 7.8 for M = 24, and the
+# columns above it topple into lopsided mounds: at the values below, lifts of chains slump
+# (partial), and the pour is the default protocol. They wait for the refined transition map
+# (M = 4, H/D 6 and 12, replicas).
 PROVISIONAL_ASPECT_RATIOS = ((1, 1.0), (4, 1.5), (12, 3.0), (24, 4.0))
 
 
