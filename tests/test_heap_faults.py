@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -39,9 +40,40 @@ def the_heap(summary):
     return {key: value for key, value in summary["outputs"].items() if key != "dump"}
 
 
+def descendants(pid) -> set:
+    """The pids of every live process below `pid` (from /proc)."""
+    children = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.add(child)
+            todo.append(child)
+    return found
+
+
+def alive(pid) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
+def folder_state(folder) -> dict:
+    return {path: (path.stat().st_size, path.stat().st_mtime_ns)
+            for path in folder.rglob("*") if path.is_file()}
+
+
 def kill_during(out, phase_line, delay_s):
-    """Start the heap in `out`, SIGKILL it and its ranks `delay_s` s after the log shows
-    `phase_line`; return the log up to then."""
+    """Start the heap in `out`, SIGKILL its process group (Python and mpirun; Open MPI gives
+    each rank a group of its own) `delay_s` s after the log shows `phase_line`; check that the
+    ranks die with it and that nothing writes into `out` afterwards; return the log."""
     process = subprocess.Popen(heap_command(out), cwd=REPO_ROOT, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL, start_new_session=True,
                                env={**os.environ, "PYTHONPATH": str(REPO_ROOT / "scripts")})
@@ -54,9 +86,19 @@ def kill_during(out, phase_line, delay_s):
             time.sleep(0.1)
         time.sleep(delay_s)
         assert process.poll() is None, "the run ended before it could be killed"
+        below = descendants(process.pid)
     finally:
         os.killpg(process.pid, signal.SIGKILL)
         process.wait()
+    assert len(below) >= 3, f"expected mpirun and 2 ranks below the heap, found {below}"
+    deadline = time.monotonic() + 1.0
+    while any(alive(pid) for pid in below):
+        assert time.monotonic() < deadline, "processes of the killed heap live on: " + str(
+            [pid for pid in below if alive(pid)])
+        time.sleep(0.01)
+    before = folder_state(out)
+    time.sleep(3.0)               # the ranks of Open MPI lived up to 3 s without the fix
+    assert folder_state(out) == before, "files of the killed run changed after the kill"
     return log.read_text()
 
 

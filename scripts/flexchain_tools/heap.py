@@ -8,6 +8,7 @@ A run folder holds everything of one case:
   profile.csv, heap.png  the angle-of-repose measurement
   chains.pvd, vtp/     the chains for ParaView (paraview.py)
   summary.json         written last and atomically: its presence means the case is complete
+  run.lock             held while a run writes the folder: one run at a time (run_lock.py)
 """
 import json
 import math
@@ -28,6 +29,7 @@ from flexchain_tools.heap_case import HeapCase, PourGeometry, case_record
 from flexchain_tools.heap_prepare import prepare
 from flexchain_tools.presets import bead_diameter
 from flexchain_tools.repose_report import analyse_dump
+from flexchain_tools.run_lock import LOCK_NAME, RunLock
 from flexchain_tools.run_log import run_loops
 
 
@@ -47,16 +49,26 @@ def settled_column(run_dir: Path) -> Optional[dict]:
     return None
 
 
+def _exists(out_dir) -> UserError:
+    return UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
+                     "or --resume to continue it")
+
+
 def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     """Make `out_dir` with the built chains, the meshes, case.json and deck.vars (the deck's
-    -var options, for running the deck by hand or from a batch script)."""
+    -var options, for running the deck by hand or from a batch script). With force, whatever
+    `out_dir` held goes, but for the lock of the run that replaces it (run_lock.py)."""
     case.validate()
-    if out_dir.exists():
+    held = [p for p in out_dir.iterdir() if p.name != LOCK_NAME] if out_dir.exists() else []
+    if held:
         if not force:
-            raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
-                            "or --resume to continue it")
-        shutil.rmtree(out_dir)
-    out_dir.mkdir(parents=True)
+            raise _exists(out_dir)
+        for path in held:
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+    out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     prepared = prepare(case, out_dir)
     prepared["build_chains_s"] = round(time.monotonic() - t0, 2)
@@ -90,15 +102,24 @@ def _resume_point(case: HeapCase, out_dir: Path):
 def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> dict:
     """Build, run and measure one case in `out_dir`; returns the summary (also summary.json).
     With resume, a complete case returns its summary and a started one continues from its
-    last restart."""
+    last restart. The run holds the folder's run.lock: a folder that another run holds is
+    refused."""
     out_dir = Path(out_dir)
     if force and resume:
         raise UserError("--force and --resume exclude each other")
-    started = time.monotonic()
     if resume and (out_dir / "summary.json").is_file():
         summary = json.loads((out_dir / "summary.json").read_text())
         _check_same_case(summary["inputs"], case, out_dir)
         return summary
+    if out_dir.exists() and not (force or resume):
+        raise _exists(out_dir)
+    resume = resume and out_dir.exists()
+    with RunLock(out_dir):
+        return _run_heap(case, out_dir, nprocs, force, resume)
+
+
+def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume) -> dict:
+    started = time.monotonic()
     if resume and (out_dir / "case.json").is_file():
         prepared, start = _resume_point(case, out_dir)
         log_name = next_log_name(out_dir)

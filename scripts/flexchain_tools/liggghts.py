@@ -9,6 +9,11 @@ from flexchain_tools.errors import UserError
 from flexchain_tools.run_log import LiggghtsError, run_checked, thermo_tables  # noqa: F401
 
 LIGGGHTS_BINARY = REPO_ROOT / "build" / "liggghts"
+# Run a program so that it gets SIGKILL when its parent dies (prctl PR_SET_PDEATHSIG, through
+# util-linux's setpriv). Open MPI gives each rank a process group of its own, so a kill of the
+# launcher's group left the ranks running and writing for seconds; each rank and mpirun itself
+# are started this way, so that a killed run stops writing at once.
+DIE_WITH_PARENT = ["setpriv", "--pdeathsig", "KILL"]
 
 
 def mpirun_prefix(nprocs: int) -> list:
@@ -38,7 +43,11 @@ def mpirun_prefix(nprocs: int) -> list:
 
 def liggghts_command(input_file, nprocs=1, variables=None, log_file="log.liggghts", binary=None):
     binary = Path(binary or LIGGGHTS_BINARY)
-    command = mpirun_prefix(nprocs) + [str(binary), "-in", str(input_file), "-log", str(log_file)]
+    launcher = mpirun_prefix(nprocs)
+    if launcher:
+        launcher = DIE_WITH_PARENT + launcher
+    command = launcher + DIE_WITH_PARENT + [str(binary), "-in", str(input_file),
+                                            "-log", str(log_file)]
     for name, value in (variables or {}).items():
         command += ["-var", name, str(value)]
     return command

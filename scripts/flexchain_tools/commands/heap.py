@@ -9,6 +9,7 @@ from flexchain_tools.heap_case import BASES, DEFAULT_PROTOCOL, PROTOCOLS, case_n
 from flexchain_tools.presets import PRESETS
 from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
 from flexchain_tools.replicas import run_replicas
+from flexchain_tools.run_lock import RunLock
 from flexchain_tools.repose import PILE
 
 # The options of a case that a sweep takes as lists (its grid is their product), with the
@@ -117,7 +118,8 @@ def run(args, extra):
     if args.prepare_only:
         if args.replicas != 1:
             raise UserError("--prepare-only prepares one run folder: leave out --replicas")
-        create_run_folder(case, out, force=args.force)
+        with RunLock(out):
+            create_run_folder(case, out, force=args.force)
         launcher = " ".join(mpirun_prefix(args.nprocs) + [str(LIGGGHTS_BINARY)])
         print(f"prepared {out}; run it with:")
         print(f"  cd {out} && {launcher} -in {INPUTS / f'in.heap_{args.protocol}'} "
