@@ -70,3 +70,12 @@ def quick_run(liggghts_binary, tmp_path_factory):
         pytest.fail(f"the quick heap run failed (exit {result.returncode}):\n"
                     f"{result.stderr[-3000:]}")
     return out
+
+
+@pytest.fixture(autouse=True)
+def no_measured_layout(tmp_path_factory, monkeypatch):
+    """The studies' default --jobs and --np do not come from this machine's layout.json
+    (layout.py) unless a test stores one: each test gets an empty place for it."""
+    from flexchain_tools import layout
+    place = tmp_path_factory.mktemp("layout") / "layout.json"
+    monkeypatch.setattr(layout, "layout_path", lambda: place)

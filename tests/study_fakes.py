@@ -1,6 +1,8 @@
 """A stand-in for heap.run_heap in the tests of replicas, sweeps and studies: it writes the
 summary.json that a complete run would, with outputs from a given response, without LIGGGHTS."""
 import json
+import threading
+import time
 from pathlib import Path
 
 from flexchain_tools.heap_case import case_record
@@ -36,3 +38,29 @@ class FakeHeaps:
                    "outputs": outputs}
         (run_dir / "summary.json").write_text(json.dumps(summary))
         return summary
+
+
+class TimedHeaps(FakeHeaps):
+    """FakeHeaps that take `seconds(nprocs)` of wall time each (a sleep, no CPU) and count how
+    many ran at once, and on which ranks."""
+
+    def __init__(self, response, seconds):
+        super().__init__(response)
+        self.seconds = seconds
+        self.running = 0
+        self.most_at_once = 0
+        self.ranks = set()
+        self.lock = threading.Lock()
+
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False):
+        with self.lock:
+            self.running += 1
+            self.most_at_once = max(self.most_at_once, self.running)
+            self.ranks.add(nprocs)
+        try:
+            time.sleep(self.seconds(nprocs))
+            with self.lock:
+                return super().__call__(case, run_dir, nprocs, force, resume)
+        finally:
+            with self.lock:
+                self.running -= 1

@@ -4,13 +4,16 @@ with the quick preset on 2 tasks, waits for it and stops the daemons again. SLUR
 start is a failure with the daemons' logs, never a skip."""
 import json
 import os
+import re
 import shutil
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from flexchain_tools.liggghts import REPO_ROOT
@@ -196,3 +199,50 @@ def test_the_sbatch_job_runs_a_quick_heap_on_two_tasks(slurm, liggghts_binary):
     assert job_fields(slurm, again_id)["JobState"] == "COMPLETED"
     assert f"{regime}: " in (job_dir / f"again-{again_id}.out").read_text()
     assert not list(run_dir.glob("log.resume*"))
+
+
+def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
+        slurm, liggghts_binary, tmp_path):
+    grid = ["--preset", "quick", "--beads", 240, "--chain-length", 12, "--mu", 0.3, 0.5,
+            "--replicas", 2, "--np", 2]
+
+    def sweep(out, *extra):
+        result = subprocess.run(
+            [sys.executable, "-m", "flexchain_tools", "sweep", *map(str, grid), "--out",
+             str(out), *extra], cwd=REPO_ROOT, capture_output=True, text=True, timeout=900,
+            env={**slurm.env, "PYTHONPATH": str(REPO_ROOT / "scripts")})
+        assert result.returncode == 0, result.stderr[-3000:]
+        return result.stdout
+
+    out = tmp_path / "slurm"
+    submitted = sweep(out, "--slurm")
+    job_id = re.search(r"submitted 4 heap\(s\) as SLURM job array (\d+)", submitted).group(1)
+    assert not (out / "results.csv").exists()
+    assert "0 failed of the 4 missing heap(s); run the same command again" in submitted
+    deadline = time.monotonic() + JOB_TIMEOUT
+    while slurm.run(["squeue", "--noheader", "--array", "-j", job_id]).stdout.strip():
+        assert time.monotonic() < deadline, f"job {job_id} not done:\n{slurm.logs()}"
+        time.sleep(3)
+    states = {job_fields(slurm, f"{job_id}_{k}")["JobState"] for k in range(4)}
+    assert states == {"COMPLETED"}, slurm.logs()
+    sweep(out, "--slurm")                                  # collects
+    local = tmp_path / "local"
+    sweep(local, "--jobs", 1)
+    with_slurm, without = (pd.read_csv(folder / "results.csv").drop(columns="run_dir")
+                           for folder in (out, local))
+    assert len(with_slurm) == 6 and (with_slurm["row"] == "replica").sum() == 4
+    pd.testing.assert_frame_equal(with_slurm, without)
+
+
+@pytest.mark.parametrize("protocol, overrides", [
+    ("pour", {}), ("pour", {"beads": 1000, "kn": 1e5, "base": "flat"}),
+    ("lift", {"lift_speed": 0.016, "aspect_ratio": 2.5, "seed": 7}), ("lift", {"mu": 0.123456})])
+def test_an_array_task_gets_the_heap_options_of_its_case(protocol, overrides):
+    from flexchain_tools.cli import build_parser
+    from flexchain_tools.commands.heap import case_from_args
+    from flexchain_tools.heap_case import make_case
+    from flexchain_tools.slurm_array import heap_options
+    mu = overrides.pop("mu", 0.3)
+    case = make_case(protocol, 12, mu, "quick", **overrides)
+    args = build_parser().parse_args(["heap", *heap_options(case)])
+    assert case_from_args(args) == case

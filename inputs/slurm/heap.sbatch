@@ -7,16 +7,19 @@
 # Then submit from the repository root, e.g. the paper preset on 32 ranks:
 #   sbatch -n 32 --export=ALL,PRESET=paper,CHAIN_LENGTH=12,MU=0.3 inputs/slurm/heap.sbatch
 #
-# Environment variables (all optional):
-#   PRESET          quick | default | paper                       (default paper)
+# Environment variables (all optional; the defaults are those of `flexchain heap`):
+#   PRESET          quick | default | paper                       (default default)
 #   CHAIN_LENGTH    beads per chain M                             (default 12)
 #   MU              friction coefficient mu_s = mu_r              (default 0.3)
-#   PROTOCOL        lift | pour                                   (default lift)
+#   PROTOCOL        pour | lift                                   (default pour)
 #   SEED            seed of the chain builder                     (default 1)
 #   KN              contact stiffness k_n (N/m) instead of the preset's
 #   RUN_DIR         the run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset> in the
 #                   repository, as scripts/flexchain heap)
 #   FLEXCHAIN_REPO  the repository (default: the folder the job was submitted from)
+#   TASK_FILE       a job array's heaps, one line of `heap` options per task (line k + 1 for
+#                   task k): the task runs that line instead of the variables above. `sweep`,
+#                   `calibrate` and `transition --slurm` write it and submit the array.
 # The job runs on $SLURM_NTASKS MPI ranks with --resume: a job that is requeued, or submitted
 # again with the same variables after its time limit, continues from the last restart; a
 # complete run folder only prints its result. Documented in docs/slurm.md.
@@ -27,8 +30,14 @@
 set -euo pipefail
 # SLURM runs a copy of this script: the repository is where the job was submitted from.
 repo=${FLEXCHAIN_REPO:-${SLURM_SUBMIT_DIR:-$PWD}}
-options=(--preset "${PRESET:-paper}" --chain-length "${CHAIN_LENGTH:-12}" --mu "${MU:-0.3}"
-         --protocol "${PROTOCOL:-lift}" --seed "${SEED:-1}" --np "${SLURM_NTASKS:-1}" --resume)
-if [ -n "${KN:-}" ]; then options+=(--kn "$KN"); fi
-if [ -n "${RUN_DIR:-}" ]; then options+=(--out "$RUN_DIR"); fi
-exec "$repo/.venv/bin/flexchain" heap "${options[@]}"
+if [ -n "${TASK_FILE:-}" ]; then
+  line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$TASK_FILE")
+  [ -n "$line" ] || { echo "no line $((SLURM_ARRAY_TASK_ID + 1)) in $TASK_FILE" >&2; exit 1; }
+  eval "options=($line)"       # written with Python's shlex.join
+else
+  options=(--preset "${PRESET:-default}" --chain-length "${CHAIN_LENGTH:-12}" --mu "${MU:-0.3}"
+           --protocol "${PROTOCOL:-pour}" --seed "${SEED:-1}")
+  if [ -n "${KN:-}" ]; then options+=(--kn "$KN"); fi
+  if [ -n "${RUN_DIR:-}" ]; then options+=(--out "$RUN_DIR"); fi
+fi
+exec "$repo/.venv/bin/flexchain" heap "${options[@]}" --np "${SLURM_NTASKS:-1}" --resume

@@ -4,13 +4,14 @@ import importlib
 import sys
 
 from flexchain_tools.checkout import require_checkout
-from flexchain_tools.errors import UserError
+from flexchain_tools.errors import Pending, UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
-COMMAND_MODULES = ["heap", "sweep", "calibrate", "transition", "validation_plots", "bench",
-                   "build_chains", "repose", "analyse", "vtp", "test"]
+COMMAND_MODULES = ["heap", "sweep", "calibrate", "transition", "heaps_per_hour",
+                   "validation_plots", "bench", "build_chains", "repose", "analyse", "vtp", "test"]
 # The commands that run LIGGGHTS (or the tests) and so need the checkout, not only the package.
-CHECKOUT_COMMANDS = {"heap", "sweep", "calibrate", "transition", "bench", "test"}
+CHECKOUT_COMMANDS = {"heap", "sweep", "calibrate", "transition", "heaps-per-hour", "bench",
+                     "test"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,6 +36,9 @@ def main(argv=None) -> int:
         if args.command in CHECKOUT_COMMANDS:
             require_checkout(args.command)
         return args.func(args, extra) or 0
+    except Pending as submitted:      # handed to SLURM: a later call collects the results
+        print(f"flexchain {args.command}: {submitted}")
+        return 0
     except UserError as error:
         print(f"flexchain {args.command}: error: {error}", file=sys.stderr)
         return 2

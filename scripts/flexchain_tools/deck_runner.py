@@ -1,5 +1,6 @@
 """Running a heap deck under mpirun: progress from its screen output, the restarts a run can
 resume from, and the check that a restart is readable."""
+import contextvars
 import math
 import re
 import subprocess
@@ -13,6 +14,9 @@ from flexchain_tools.liggghts import liggghts_command
 from flexchain_tools.run_log import failure
 
 RESTART_CHECK_TIMEOUT = 120.0   # s for serial LIGGGHTS to read a restart (it takes about 1 s)
+# The run that the progress lines of this thread are about, when several run at once
+# (heap_runners.LocalRunner sets it); empty for a single run.
+RUN_LABEL = contextvars.ContextVar("run_label", default="")
 
 
 class Progress:
@@ -21,8 +25,9 @@ class Progress:
     Phases end as soon as the material is at rest, so the total is the largest possible number
     of steps and the ETA an upper bound."""
 
-    def __init__(self, max_steps, stream=sys.stderr, every=5.0):
+    def __init__(self, max_steps, stream=sys.stderr, every=5.0, label=""):
         self.max_steps = max(1, int(max_steps))
+        self.prefix = f"flexchain heap {label}" if label else "flexchain heap"
         self.stream = stream
         self.every = every
         self.start = time.monotonic()
@@ -58,7 +63,7 @@ class Progress:
         if done > 0:
             eta = _duration((now - self.start) / done * max(0, self.max_steps - step))
         share = 100.0 * min(1.0, step / self.max_steps)
-        print(f"flexchain heap: {share:5.1f}% of at most {self.max_steps} steps "
+        print(f"{self.prefix}: {share:5.1f}% of at most {self.max_steps} steps "
               f"(step {step}, {self.phase}), ETA <= {eta}", file=self.stream, flush=True)
 
 
@@ -94,7 +99,7 @@ def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_na
     """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
     deck = INPUTS / f"in.heap_{case.protocol}"
     command = liggghts_command(deck, nprocs, variables, log_file=log_name)
-    progress = Progress(max_steps)
+    progress = Progress(max_steps, label=RUN_LABEL.get())
     output = []
     with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",

@@ -3,3 +3,8 @@
 
 class UserError(Exception):
     """A problem with what the user asked for or gave: bad options, files or requests."""
+
+
+class Pending(Exception):
+    """A command handed its work to a batch system and returns before the results exist; the
+    message says what was submitted and how to collect it."""

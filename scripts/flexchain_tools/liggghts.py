@@ -1,4 +1,5 @@
 """Running build/liggghts (serial or under mpirun); its output is read by flexchain_tools.run_log."""
+import contextvars
 import os
 import shutil
 from pathlib import Path
@@ -14,6 +15,9 @@ LIGGGHTS_BINARY = REPO_ROOT / "build" / "liggghts"
 # launcher's group left the ranks running and writing for seconds; each rank and mpirun itself
 # are started this way, so that a killed run stops writing at once.
 DIE_WITH_PARENT = ["setpriv", "--pdeathsig", "KILL"]
+# The cores of the heap that this thread runs, when several run at once (set by
+# heap_runners.LocalRunner); None: all cores this process may use.
+JOB_CORES = contextvars.ContextVar("job_cores", default=None)
 
 
 def mpirun_prefix(nprocs: int) -> list:
@@ -22,7 +26,9 @@ def mpirun_prefix(nprocs: int) -> list:
     Up to one rank per core available to this process, each rank is bound to a core (Open MPI
     then also polls instead of yielding while it waits for a message). Beyond that the ranks
     must share cores: --oversubscribe, unbound, yielding when idle. Inside a SLURM job the
-    allocation decides (Open MPI reads it), so mpirun gets only the rank count."""
+    allocation decides (Open MPI reads it), so mpirun gets only the rank count. A process
+    given cores of its own (JOB_CORES, a job of heap_runners.LocalRunner) binds its ranks within
+    them (--cpu-set): Open MPI ignores an inherited CPU affinity."""
     if nprocs < 1:
         raise UserError(f"the number of MPI ranks must be at least 1, got {nprocs}")
     if nprocs == 1:
@@ -34,6 +40,8 @@ def mpirun_prefix(nprocs: int) -> list:
         prefix = [mpirun, "-np", str(nprocs)]
     elif nprocs <= len(os.sched_getaffinity(0)):
         prefix = [mpirun, "-np", str(nprocs), "--bind-to", "core"]
+        if JOB_CORES.get():
+            prefix += ["--cpu-set", ",".join(map(str, sorted(JOB_CORES.get())))]
     else:
         prefix = [mpirun, "-np", str(nprocs), "--oversubscribe", "--bind-to", "none"]
     if os.geteuid() == 0:

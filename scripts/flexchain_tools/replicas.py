@@ -17,6 +17,7 @@ from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import run_heap
 from flexchain_tools.heap_case import HeapCase, case_record
+from flexchain_tools.heap_runners import LocalRunner, Task
 from flexchain_tools.repose import COLUMN, EDGE, LAYER, PARTIAL, PILE, REGIMES
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.
@@ -73,41 +74,69 @@ def aggregate(records) -> dict:
 
 
 def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, resume=False,
-                 known=None, stream=None) -> dict:
+                 known=None, stream=None, runner=None) -> dict:
     """Run the replicas of `case` in out_dir (see the module's doc) and return the set's summary.
 
     Complete replicas (summary.json present) are kept, started ones continued; `known` maps a
     seed to the record of a replica whose folder is gone (e.g. from a study's results.csv). A
-    replica that fails is listed under "failed"; summary.json is written only when none did."""
+    replica that fails is listed under "failed"; summary.json is written only when none did.
+    `runner` runs the replicas (default: one at a time on `nprocs` ranks)."""
     out_dir = Path(out_dir)
-    stream = stream or sys.stderr
     if out_dir.exists() and not (force or resume):
         raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
                         "or --resume to continue it")
     if force and out_dir.exists():
         shutil.rmtree(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    known = known or {}
+    runner = runner or LocalRunner(1, nprocs, stream)
+    return run_replica_sets([(case, out_dir, replicas, known)], runner, stream)[0]
+
+
+def run_replica_sets(sets, runner, stream=None) -> list:
+    """Run the replica sets [(case, out_dir, replicas, known)] (as run_replicas) with one
+    runner, so that the replicas of every set share its jobs; returns their summaries."""
+    stream = stream or sys.stderr
+    plans, tasks = [], []
+    for case, out_dir, replicas, known in sets:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        known = known or {}
+        plan = []
+        for seed in replica_seeds(case, replicas):
+            run_dir = replica_dir(out_dir, seed)
+            label = f"{out_dir.name}/{run_dir.name}"
+            if (run_dir / "summary.json").is_file():
+                print(f"flexchain: {label} is complete, skipped", file=stream)
+                try:                # returns the summary, once it is the same case
+                    outcome = run_heap(replace(case, seed=seed), run_dir, resume=True)
+                except UserError as error:
+                    outcome = error
+                plan.append((seed, run_dir, outcome))
+            elif seed in known and not run_dir.exists():
+                print(f"flexchain: {label} is complete in the study's results, skipped",
+                      file=stream)
+                plan.append((seed, run_dir, known[seed]))
+            else:
+                task = Task(replace(case, seed=seed), run_dir, label)
+                tasks.append(task)
+                plan.append((seed, run_dir, task))
+        plans.append((case, out_dir, plan))
+    ran = runner.run(tasks, run_heap)
+    return [_replica_set_summary(case, out_dir, plan, ran, stream)
+            for case, out_dir, plan in plans]
+
+
+def _replica_set_summary(case, out_dir, plan, ran, stream) -> dict:
     records, failed = [], []
-    for seed in replica_seeds(case, replicas):
-        run_dir = replica_dir(out_dir, seed)
-        label = f"{out_dir.name}/{run_dir.name}"
-        if (run_dir / "summary.json").is_file():
-            print(f"flexchain: {label} is complete, skipped", file=stream)
-        elif seed in known and not run_dir.exists():
-            print(f"flexchain: {label} is complete in the study's results, skipped", file=stream)
-            records.append(known[seed])
-            continue
+    for seed, run_dir, outcome in plan:
+        if isinstance(outcome, Task):
+            outcome = ran[outcome]
+        if isinstance(outcome, UserError):
+            print(f"flexchain: {out_dir.name}/{run_dir.name} failed: {outcome}", file=stream)
+            failed.append({"seed": seed, "run_dir": str(run_dir), "error": str(outcome)})
+        elif "outputs" in outcome:
+            records.append(replica_record(outcome, run_dir))
         else:
-            print(f"flexchain: running {label}", file=stream, flush=True)
-        try:
-            summary = run_heap(replace(case, seed=seed), run_dir, nprocs=nprocs,
-                               resume=run_dir.exists())
-        except UserError as error:
-            print(f"flexchain: {label} failed: {error}", file=stream)
-            failed.append({"seed": seed, "run_dir": str(run_dir), "error": str(error)})
-            continue
-        records.append(replica_record(summary, run_dir))
+            records.append(outcome)          # a record from the study's results
     result = {"case": case_record(case), "replicas": records, "failed": failed,
               "aggregate": aggregate(records)}
     if not failed:

@@ -14,7 +14,8 @@ import pandas as pd
 
 from flexchain_tools.atomic import atomic_path
 from flexchain_tools.heap_case import HeapCase, case_name
-from flexchain_tools.replicas import RECORD_FIELDS, run_replicas
+from flexchain_tools.heap_runners import LocalRunner
+from flexchain_tools.replicas import RECORD_FIELDS, run_replica_sets
 from flexchain_tools.repose import PILE, REGIMES
 
 # The values that define a case in results.csv; the grid of a sweep varies some of them.
@@ -70,16 +71,18 @@ def known_records(results_csv: Path) -> dict:
     return known
 
 
-def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None) -> pd.DataFrame:
-    """Run every replica of every case that is not complete yet, then collect the results."""
+def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None) -> pd.DataFrame:
+    """Run every replica of every case that is not complete yet, then collect the results.
+    `runner` runs the heaps (heap_runners, slurm_array; default: one at a time on `nprocs`
+    ranks)."""
     out_dir = Path(out_dir)
     previous = known_records(out_dir / "results.csv")
+    sets = [(case, case_dir(out_dir, case), replicas, previous.get(_key(grid_values(case))))
+            for case in cases]
+    summaries = run_replica_sets(sets, runner or LocalRunner(1, nprocs), stream)
     rows = []
-    for case in cases:
+    for case, (_, folder, _, _), summary in zip(cases, sets, summaries):
         grid = grid_values(case)
-        folder = case_dir(out_dir, case)
-        summary = run_replicas(case, folder, replicas, nprocs=nprocs, resume=True,
-                               known=previous.get(_key(grid)), stream=stream)
         for record in summary["replicas"]:
             row = {**record, **grid, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
             row["angle_std_deg"] = None

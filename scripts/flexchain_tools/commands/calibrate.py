@@ -4,9 +4,10 @@ import math
 
 from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.calibrate import MAX_EVALUATIONS, MU_RANGE, Estimate, calibrate, \
-    plot_calibration
+    plot_calibration, round_mu
 from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import add_sweep_options, grid_cases
+from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
+                                            study_runner)
 from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import REPO_ROOT
 from flexchain_tools.study import record_command
@@ -74,16 +75,21 @@ def run(args, extra):
     if args.max_evaluations < 2:
         raise UserError(f"--max-evaluations must be at least 2 (the range's ends), got "
                         f"{args.max_evaluations}")
+    layout = study_layout(args)
     grid_cases(args, mu=low)         # every bad option fails here, before any run
     out = args.out or REPO_ROOT / "runs" / (
         f"calibrate-{args.preset}-M{'-'.join(map(str, args.chain_length))}"
         f"-a{'-'.join(f'{t:g}' for t in targets)}")
     out.mkdir(parents=True, exist_ok=True)
     record_command(out, args.argv)
+    runner = study_runner(args, layout, out)
+    # the bracket's two ends first, as one batch of heaps (one job array with --slurm)
+    run_sweep(grid_cases(args, mu=round_mu(low)) + grid_cases(args, mu=round_mu(high)), out,
+              replicas=args.replicas, runner=runner)
 
     def evaluate(mu):
         results = run_sweep(grid_cases(args, mu=mu), out, replicas=args.replicas,
-                            nprocs=args.nprocs)
+                            runner=runner)
         write_results(results, out)
         aggregates = results[results["row"] == "aggregate"]
         return [estimate(aggregates[aggregates["chain_length"] == m].iloc[0])

@@ -60,8 +60,9 @@ def add_case_options(parser, lists=(), without=()):
     parser.add_argument("--seed", type=int, default=1,
                         help="seed of the chain builder (default 1); replica k of --replicas "
                              "uses seed + k - 1")
-    parser.add_argument("--np", type=int, default=2, dest="nprocs",
-                        help="MPI ranks (default 2)")
+    if "nprocs" not in without:
+        parser.add_argument("--np", type=int, default=2, dest="nprocs",
+                            help="MPI ranks (default 2)")
 
 
 def case_from_args(args, **grid):

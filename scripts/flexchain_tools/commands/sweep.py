@@ -1,13 +1,17 @@
 """`flexchain sweep`: heaps with replicas over a grid of chain lengths, friction coefficients,
 bead counts, lift speeds, stiffnesses and aspect ratios."""
 import itertools
+import sys
 from pathlib import Path
 
 from flexchain_tools.commands.heap import (GRID_OPTIONS, add_case_options, case_from_args,
                                            check_replicas)
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap_case import case_name
+from flexchain_tools.heap_runners import LocalRunner
+from flexchain_tools.layout import Layout, choose_layout
 from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.slurm_array import SlurmRunner, require_sbatch
 from flexchain_tools.study import record_command
 from flexchain_tools.sweep import run_sweep, write_results
 
@@ -15,7 +19,19 @@ from flexchain_tools.sweep import run_sweep, write_results
 def add_sweep_options(parser, default_out, replicas=3, least=1, lists=GRID_OPTIONS, without=()):
     """The options of a sweep-based study: the case options (those in `lists` take lists),
     --replicas, --out."""
-    add_case_options(parser, lists=lists, without=without)
+    add_case_options(parser, lists=lists, without=(*without, "nprocs"))
+    parser.add_argument("--np", type=int, dest="nprocs",
+                        help="MPI ranks per heap (default: the layout that heaps-per-hour "
+                             "measured here, else 2; with --jobs only, the cores / J)")
+    parser.add_argument("--jobs", type=int, metavar="J",
+                        help="heaps at once on this machine, each on --np ranks, J x np at "
+                             "most the cores (default: the layout that heaps-per-hour measured "
+                             "here, else 1; with --np only, the cores / np)")
+    parser.add_argument("--slurm", action="store_true",
+                        help="run the missing heaps as one SLURM job array of "
+                             "inputs/slurm/heap.sbatch (--np ranks each) and return; the same "
+                             "command again collects the results once the tasks are done "
+                             "(docs/slurm.md)")
     parser.add_argument("--replicas", type=int, default=replicas, metavar="K",
                         help=f"chain seeds per case: replica k uses seed + k - 1 (default "
                              f"{replicas}{'' if least < 2 else '; at least 2'})")
@@ -25,11 +41,28 @@ def add_sweep_options(parser, default_out, replicas=3, least=1, lists=GRID_OPTIO
                         help=f"study folder, one sub-folder per case (default runs/{default_out})")
 
 
+def study_layout(args) -> Layout:
+    """The layout of the study's heaps from --jobs, --np and --slurm (layout.choose_layout);
+    sets args.nprocs. Bad values fail here, before any run."""
+    if args.slurm:
+        require_sbatch()
+    layout = choose_layout(args.jobs, args.nprocs, args.slurm)
+    args.nprocs = layout.nprocs
+    return layout
+
+
+def study_runner(args, layout: Layout, out):
+    """The runner of the study's heaps: a SLURM job array, or `layout` on this machine (said
+    in one line)."""
+    if args.slurm:
+        return SlurmRunner(out, layout.nprocs)
+    print(f"flexchain: {layout.note}", file=sys.stderr)
+    return LocalRunner(layout.jobs, layout.nprocs)
+
+
 def grid_cases(args, **fixed) -> list:
     """The product of the list options' values, as validated cases (an option not given takes
     the preset's value; `fixed` sets options the command left out)."""
-    if args.nprocs < 1:
-        raise UserError(f"--np must be at least 1, got {args.nprocs}")
     lists = {name: [fixed[name]] if name in fixed else _as_list(getattr(args, name))
              for name in GRID_OPTIONS}
     cases = [case_from_args(args, **dict(zip(lists, values)))
@@ -59,10 +92,12 @@ def register(subparsers):
 
 def run(args, extra):
     check_replicas(args.replicas)
+    layout = study_layout(args)
     cases = grid_cases(args)
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
-    results = run_sweep(cases, args.out, replicas=args.replicas, nprocs=args.nprocs)
+    results = run_sweep(cases, args.out, replicas=args.replicas,
+                        runner=study_runner(args, layout, args.out))
     write_results(results, args.out)
     shown = results[["chain_length", "mu", "n_beads", "aspect_ratio", "row", "seed", "regime",
                      "angle_of_repose_deg", "angle_sem_deg", "height_ratio"]]

@@ -2,7 +2,8 @@
 import argparse
 
 from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import add_sweep_options, grid_cases
+from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
+                                            study_runner)
 from flexchain_tools.errors import UserError
 from flexchain_tools.study import record_command
 from flexchain_tools.sweep import run_sweep, write_results
@@ -35,11 +36,12 @@ def run(args, extra):
     check_replicas(args.replicas)
     if not args.aspect_ratio or len(args.aspect_ratio) < 2:
         raise UserError("--aspect-ratio needs at least 2 values to bracket a transition")
+    layout = study_layout(args)
     cases = grid_cases(args)
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
     results = write_results(run_sweep(cases, args.out, replicas=args.replicas,
-                                      nprocs=args.nprocs), args.out)
+                                      runner=study_runner(args, layout, args.out)), args.out)
     critical = write_transition(results, args.out)
     for m, entry in critical.items():
         fractions = ", ".join(f"H/D {p['reached']:.3g}: {p['piles']:.2f}" for p in entry["points"])

@@ -1,0 +1,50 @@
+"""`flexchain heaps-per-hour`: measure which layout of heaps on this machine's cores (heaps at
+once x ranks each) makes the most heaps per hour, and store it for the studies."""
+from pathlib import Path
+
+from flexchain_tools.errors import UserError
+from flexchain_tools.heap import run_heap
+from flexchain_tools.heap_case import DEFAULT_PROTOCOL, make_case
+from flexchain_tools.layout import (candidate_layouts, layout_path, measure_layouts,
+                                    store_layout, usable_cores)
+from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.presets import PRESETS
+
+
+def register(subparsers):
+    parser = subparsers.add_parser(
+        "heaps-per-hour", help="measure the fastest layout of a study's heaps on this machine",
+        description="Run --heaps heaps of the default case (pour, M = 12, mu = 0.3) in every "
+                    "layout that fills this machine's cores (jobs x ranks = cores; on 2 cores: "
+                    "2 heaps at once on 1 rank each, and 1 heap on 2 ranks), print the heaps "
+                    "per hour of each, and store the fastest with the CPU model in layout.json "
+                    "in the project's cache folder: sweep, calibrate and transition then take "
+                    "it as their default --jobs and --np. Time it on a quiet machine.")
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
+                        help="the heaps' preset (default: default; quick for a fast check)")
+    parser.add_argument("--heaps", type=int, default=4, metavar="K",
+                        help="heaps per layout, seeds 1..K (default 4)")
+    parser.add_argument("--out", type=Path, default=REPO_ROOT / "runs" / "heaps-per-hour",
+                        help="where the heaps run, one sub-folder per layout, replaced each "
+                             "time (default runs/heaps-per-hour)")
+    parser.set_defaults(func=run)
+
+
+def run(args, extra):
+    cores = usable_cores()
+    layouts = candidate_layouts(cores)
+    if args.heaps < max(jobs for jobs, _ in layouts):
+        raise UserError(f"--heaps must be at least {max(j for j, _ in layouts)} (the most "
+                        f"heaps at once on {cores} cores), got {args.heaps}")
+    case = make_case(DEFAULT_PROTOCOL, 12, 0.3, args.preset)
+    rows = measure_layouts(case, args.out, args.heaps, layouts, run_heap)
+    stored = store_layout(rows, case, args.heaps)
+    print(f"{args.heaps} heaps of {case.n_beads} beads ({args.preset} preset) per layout on "
+          f"{cores} cores of {stored['cpu_model']}:")
+    print(f"{'heaps at once':>13} {'ranks each':>10} {'wall time (s)':>13} {'heaps/hour':>10}")
+    for row in rows:
+        print(f"{row['jobs']:>13} {row['np']:>10} {row['wall_s']:>13.1f} "
+              f"{row['heaps_per_hour']:>10.1f}")
+    print(f"fastest: {stored['jobs']} at once x {stored['np']} rank(s), stored in "
+          f"{layout_path()} as the default of sweep, calibrate and transition")
+    return 0
