@@ -40,8 +40,8 @@ def the_heap(summary):
     return {key: value for key, value in summary["outputs"].items() if key != "dump"}
 
 
-def descendants(pid) -> set:
-    """The pids of every live process below `pid` (from /proc)."""
+def descendants(pid) -> dict:
+    """{pid: parent pid} of every live process below `pid` (from /proc)."""
     children = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
@@ -49,12 +49,21 @@ def descendants(pid) -> set:
         except (OSError, IndexError):
             continue
         children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    found, todo = set(), [pid]
+    found, todo = {}, [pid]
     while todo:
-        for child in children.get(todo.pop(), []):
-            found.add(child)
+        parent = todo.pop()
+        for child in children.get(parent, []):
+            found[child] = parent
             todo.append(child)
     return found
+
+
+def wait_gone(pids, what, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while any(alive(pid) for pid in pids):
+        assert time.monotonic() < deadline, f"{what} of the killed heap live on: " + str(
+            [pid for pid in pids if alive(pid)])
+        time.sleep(0.01)
 
 
 def alive(pid) -> bool:
@@ -90,15 +99,14 @@ def kill_during(out, phase_line, delay_s):
     finally:
         os.killpg(process.pid, signal.SIGKILL)
         process.wait()
-    assert len(below) >= 3, f"expected mpirun and 2 ranks below the heap, found {below}"
-    deadline = time.monotonic() + 1.0
-    while any(alive(pid) for pid in below):
-        assert time.monotonic() < deadline, "processes of the killed heap live on: " + str(
-            [pid for pid in below if alive(pid)])
-        time.sleep(0.01)
-    before = folder_state(out)
-    time.sleep(3.0)               # the ranks of Open MPI lived up to 3 s without the fix
-    assert folder_state(out) == before, "files of the killed run changed after the kill"
+    launcher = [pid for pid, parent in below.items() if parent == process.pid]
+    ranks = [pid for pid in below if pid not in launcher]
+    assert len(launcher) == 1 and len(ranks) >= 2, f"not mpirun and 2 ranks: {below}"
+    wait_gone(launcher, "mpirun")
+    before = folder_state(out)    # the ranks got SIGKILL as mpirun died: they write no more
+    wait_gone(ranks, "ranks")
+    time.sleep(3.0)               # without their pdeathsig the ranks wrote for up to 3 s
+    assert folder_state(out) == before, "files of the killed run changed after mpirun died"
     return log.read_text()
 
 
