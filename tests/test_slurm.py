@@ -218,7 +218,7 @@ def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
     submitted = sweep(out, "--slurm")
     job_id = re.search(r"submitted 4 heap\(s\) as SLURM job array (\d+)", submitted).group(1)
     assert not (out / "results.csv").exists()
-    assert "0 failed of the 4 missing heap(s); run the same command again" in submitted
+    assert "run the same command again to collect the results" in submitted
     deadline = time.monotonic() + JOB_TIMEOUT
     while slurm.run(["squeue", "--noheader", "--array", "-j", job_id]).stdout.strip():
         assert time.monotonic() < deadline, f"job {job_id} not done:\n{slurm.logs()}"
@@ -246,3 +246,62 @@ def test_an_array_task_gets_the_heap_options_of_its_case(protocol, overrides):
     case = make_case(protocol, 12, mu, "quick", **overrides)
     args = build_parser().parse_args(["heap", *heap_options(case)])
     assert case_from_args(args) == case
+
+
+FAKE_TASK = """#!/bin/bash
+set -euo pipefail
+line=$(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$TASK_FILE")
+eval "options=($line)"
+exec {python} {fake} "${{options[@]}}"
+"""
+FAKE_HEAP = """import sys
+sys.path[:0] = [{scripts!r}, {tests!r}]
+from flexchain_tools.cli import build_parser
+from flexchain_tools.commands.heap import case_from_args
+from study_fakes import FakeHeaps
+args = build_parser().parse_args(["heap", *sys.argv[1:]])
+case = case_from_args(args)
+if case.seed == 2 and case.mu == 0.5:
+    sys.exit("flexchain heap: error: LIGGGHTS stopped: a test failure")
+FakeHeaps(lambda c: {{"regime": "pile", "angle": 30 + c.seed + 10 * c.mu}})(case, args.out)
+"""
+
+
+def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_again(
+        slurm, tmp_path, monkeypatch, capsys):
+    """The job array's bookkeeping with a stand-in for heap.sbatch (study_fakes.FakeHeaps writes
+    each task's summary.json): pending, collected, a failed task reported, then resubmitted."""
+    from flexchain_tools import slurm_array
+    from flexchain_tools.cli import main
+    fake = tmp_path / "fake_heap.py"
+    fake.write_text(FAKE_HEAP.format(scripts=str(REPO_ROOT / "scripts"),
+                                     tests=str(REPO_ROOT / "tests")))
+    script = tmp_path / "task.sbatch"
+    script.write_text(FAKE_TASK.format(python=sys.executable, fake=fake))
+    monkeypatch.setattr(slurm_array, "BATCH_SCRIPT", script)
+    monkeypatch.setenv("SLURM_CONF", str(slurm.conf))
+    out = tmp_path / "sweep"
+    command = ["sweep", "--preset", "quick", "--chain-length", "12", "--mu", "0.3", "0.5",
+               "--replicas", "2", "--np", "1", "--slurm", "--out", str(out)]
+
+    def wait_for_the_queue():
+        deadline = time.monotonic() + 300
+        while slurm.run(["squeue", "--noheader"]).stdout.strip():
+            assert time.monotonic() < deadline, slurm.logs()
+            time.sleep(1)
+
+    assert main(command) == 0
+    assert "submitted 4 heap(s) as SLURM job array" in capsys.readouterr().out
+    wait_for_the_queue()
+    assert main(command) == 1                               # collected, one replica failed
+    results = pd.read_csv(out / "results.csv")
+    failed = results[results["regime"] == "failed"]
+    assert len(failed) == 1 and failed.iloc[0]["seed"] == 2 and failed.iloc[0]["mu"] == 0.5
+    assert "LIGGGHTS stopped: a test failure" in failed.iloc[0]["error"]
+    assert (results["regime"] == "pile").sum() == 3 + 2     # 3 replicas, 2 aggregates
+    capsys.readouterr()
+    assert main(command) == 0                               # the failed one goes again
+    assert "submitted 1 heap(s)" in capsys.readouterr().out
+    wait_for_the_queue()
+    assert main(command) == 1                               # and fails again, alone
+    assert len(json.loads((out / "slurm" / "tasks.json").read_text())) == 4

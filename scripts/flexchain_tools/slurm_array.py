@@ -46,7 +46,8 @@ def heap_options(case) -> list:
                     "--lift-speed", repr(case.preset.lift_speed)]
     else:
         options += ["--base", case.base]
-    if case.preset.kn != preset.kn:
+    # --kn also sets the time step: given as the preset's own k_n, the step is computed anew
+    if (case.preset.kn, case.preset.dt) != (preset.kn, preset.dt):
         options += ["--kn", repr(case.preset.kn)]
     return options
 
@@ -82,7 +83,8 @@ class SlurmRunner:
             raise Pending(
                 f"submitted {len(submit)} heap(s) as SLURM job array {job} ({self.nprocs} "
                 f"rank(s) each, output in {self.folder}); "
-                + self._status(running, failed, len(tasks)))
+                + (self._status(running, failed, len(tasks)) if running or failed else
+                   "run the same command again to collect the results once they are done"))
         if running:
             raise Pending(self._status(running, failed, len(tasks)))
         for entry in failed.values():
