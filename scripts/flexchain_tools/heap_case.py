@@ -72,6 +72,10 @@ class HeapCase:
         if self.preset.n_beads < self.chain_length:
             raise UserError(f"the case has {self.preset.n_beads} beads, fewer than one chain of "
                             f"{self.chain_length}")
+        if self.preset.n_beads % self.chain_length:
+            below = self.preset.n_beads - self.preset.n_beads % self.chain_length
+            raise UserError(f"--beads {self.preset.n_beads} is not a whole number of chains of "
+                            f"M = {self.chain_length}: use {below} or {below + self.chain_length}")
         if not 0 < self.preset.lift_speed <= 10:
             raise UserError(f"--lift-speed must lie in (0, 10] m/s, got {self.preset.lift_speed}")
         if self.protocol == "pour":
@@ -105,7 +109,7 @@ class HeapCase:
 
     @property
     def n_beads(self) -> int:
-        return self.n_chains * self.chain_length
+        return self.preset.n_beads
 
 
 def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
@@ -113,6 +117,16 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
     """The case of a preset with the given overrides (None: the preset's); for the lift, the
     aspect ratio defaults to the preset's for this chain length, for the pour the base to
     rough. Validated."""
+    if protocol == "pour" and lift_speed is not None:
+        raise UserError("--lift-speed sets the speed of the lift's tube; the pour has no lift")
+    case = _case_of(protocol, chain_length, mu, preset, seed, beads, lift_speed, kn,
+                    aspect_ratio, base)
+    case.validate()
+    return case
+
+
+def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
+             kn=None, aspect_ratio=None, base=None) -> HeapCase:
     p = PRESETS[preset]
     if kn is not None:
         p = with_stiffness(p, kn)
@@ -123,33 +137,49 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
         aspect_ratio = p.aspect_ratio(chain_length)
     if base is None and protocol == "pour":
         base = BASES[0]
-    case = HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base)
-    case.validate()
-    return case
+    return HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base)
+
+
+# How a case's folder name writes a value that differs from its preset's case, by field (of
+# HeapCase or its Preset), in the order the name lists them; other fields as <field><value>.
+NAME_PARTS = {"n_beads": "N{}", "lift_speed": "v{}", "aspect_ratio": "ar{}", "kn": "kn{}",
+              "base": "{}", "seed": "seed{}"}
+
+
+def case_fields(case: HeapCase) -> dict:
+    """The values that make a case, by field: those of HeapCase and of its Preset (the preset's
+    name aside; the time step follows from kn)."""
+    fields = {name: getattr(case, name) for name in HeapCase.__dataclass_fields__
+              if name != "preset"}
+    fields.update((name, getattr(case.preset, name)) for name in Preset.__dataclass_fields__
+                  if name != "name")
+    return fields
 
 
 def case_name(case: HeapCase, replicas: int = 1) -> str:
-    """A folder name that tells the case from every other: protocol, M, mu, preset, and each
-    value that differs from the preset's (beads, lift speed, stiffness, aspect ratio), the seed
-    unless it is 1, and the number of replicas unless it is 1."""
-    base = PRESETS[case.preset.name]
-    name = f"{case.protocol}-M{case.chain_length}-mu{case.mu:g}-{case.preset.name}"
-    if case.preset.n_beads != base.beads(case.chain_length):
-        name += f"-N{case.preset.n_beads}"
-    if case.protocol == "lift":
-        if case.preset.lift_speed != base.lift_speed:
-            name += f"-v{case.preset.lift_speed:g}"
-        if case.aspect_ratio != base.aspect_ratio(case.chain_length):
-            name += f"-ar{case.aspect_ratio:g}"
-    if case.preset.kn != base.kn:
-        name += f"-kn{case.preset.kn:g}"
-    if case.base not in (None, BASES[0]):
-        name += f"-{case.base}"
-    if case.seed != 1:
-        name += f"-seed{case.seed}"
+    """The folder name of a case: protocol, M, mu, preset, then each value of the case that
+    differs from the preset's own case (make_case(protocol, M, mu, preset)), as NAME_PARTS
+    writes it, and the number of replicas unless it is 1. Two cases that differ in any value
+    get different names; the preset's own case has none of these parts."""
+    own = case_fields(_case_of(case.protocol, case.chain_length, case.mu, case.preset.name))
+    fields = case_fields(case)
+    name = f"{case.protocol}-M{case.chain_length}-mu{_text(case.mu)}-{case.preset.name}"
+    for field in [*NAME_PARTS, *(f for f in fields if f not in NAME_PARTS)]:
+        if fields[field] != own[field]:
+            name += "-" + NAME_PARTS.get(field, field + "{}").format(_text(fields[field]))
     if replicas != 1:
         name += f"-x{replicas}"
     return name
+
+
+def _text(value) -> str:
+    """A value for a folder name: a number as short as %g if that is the number (else its
+    full digits); a table of pairs joined by '_'."""
+    if isinstance(value, tuple):
+        return "_".join(_text(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:g}" if float(f"{value:g}") == value else repr(value)
+    return str(value)
 
 
 def container_radius(case: HeapCase) -> float:
@@ -223,5 +253,8 @@ def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> fl
 
 
 def case_record(case: HeapCase) -> dict:
-    """The case as JSON stores it (tuples become lists), to compare with a stored one."""
-    return json.loads(json.dumps(asdict(case)))
+    """The case as JSON stores it (tuples become lists), to compare with a stored one; the
+    preset's time step (which follows from its kn) is listed with it."""
+    record = json.loads(json.dumps(asdict(case)))
+    record["preset"]["dt"] = case.preset.dt
+    return record

@@ -61,21 +61,25 @@ class Preset:
     n_beads: int              # a case's beads; a preset's may be a table ((M, N), ...) by M
     aspect_ratios: tuple      # lift: the settled column's H/D by chain length, ((M, H/D), ...)
     kn: float                 # contact stiffness k_n = k_s, also the link's k_nt2 and k_c (N/m)
-    dt: float                 # (s)
     lift_speed: float         # (m/s)
     max_settle_time: float    # (s) settle in the tube; pour: added to max_rest_time
     max_rest_time: float      # (s) heap at rest after the lift; pour: the whole pour
     dump_time: float          # (s) between dumps and periodic restarts
 
+    @property
+    def dt(self) -> float:
+        """The time step (s): stable_time_step(kn), so that a case is known by its stiffness."""
+        return stable_time_step(self.kn)
+
     def aspect_ratio(self, chain_length: int) -> float:
         return by_chain_length(self.aspect_ratios, chain_length)
 
     def beads(self, chain_length: int) -> int:
-        """The preset's bead count for chains of `chain_length` (a case builds the whole chains
-        that fit in it)."""
-        if isinstance(self.n_beads, int):
-            return self.n_beads
-        return int(round(by_chain_length(self.n_beads, chain_length)))
+        """The preset's bead count for chains of `chain_length`: the whole chains that fit in
+        its count (the count itself if that is less than one chain, which a case refuses)."""
+        n = (self.n_beads if isinstance(self.n_beads, int)
+             else int(round(by_chain_length(self.n_beads, chain_length))))
+        return n - n % chain_length if n >= chain_length else n
 
 
 # The default pour's beads by chain length: the smallest of 4,800 and 9,600 beads whose heap at
@@ -85,13 +89,13 @@ DEFAULT_BEADS = ((1, 4800), (4, 4800), (12, 9600), (24, 4800))
 
 PRESETS = {
     "quick": Preset("quick", n_beads=720, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
-                    kn=1e5, dt=2.5e-6, lift_speed=0.15,
+                    kn=1e5, lift_speed=0.15,
                     max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
     "default": Preset("default", n_beads=DEFAULT_BEADS, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
-                      kn=1e4, dt=8.1e-6, lift_speed=0.05,
+                      kn=1e4, lift_speed=0.05,
                       max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
     "paper": Preset("paper", n_beads=40000, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
-                    kn=1e6, dt=8e-7, lift_speed=0.02,
+                    kn=1e6, lift_speed=0.02,
                     max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
 }
 
@@ -103,11 +107,11 @@ def stable_time_step(kn: float) -> float:
 
 
 def with_stiffness(preset: Preset, kn: float) -> Preset:
-    """The preset at another contact stiffness k_n = k_s (also the links' k_nt2 and k_c), with
-    the time step scaled to keep dt = 0.2*sqrt(m/(2 k_n)) for the model's bead."""
+    """The preset at another contact stiffness k_n = k_s (also the links' k_nt2 and k_c); its
+    time step follows (Preset.dt)."""
     if not (kn > 0 and math.isfinite(kn)):
         raise UserError(f"--kn must be a positive stiffness (N/m), got {kn}")
-    return replace(preset, kn=kn, dt=stable_time_step(kn))
+    return replace(preset, kn=float(kn))
 
 
 @dataclass(frozen=True)

@@ -40,8 +40,8 @@ def add_case_options(parser, lists=(), without=()):
                              "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
                              "for a cluster); see docs/heaps.md")
     option("beads", "--beads", type=int, metavar="N",
-           help="number of beads instead of the preset's (whole chains: rounded down to a "
-                "multiple of M)")
+           help="number of beads instead of the preset's: a whole number of chains, a "
+                "multiple of M")
     option("aspect_ratio", "--aspect-ratio", type=float, metavar="H/D",
            help="lift: aspect ratio H/D of the settled column instead of the preset's for this "
                 "M; the tube radius follows from the beads and the settled packing "
