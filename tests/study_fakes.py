@@ -4,18 +4,20 @@ import json
 from pathlib import Path
 
 from flexchain_tools.heap_case import case_record
+from flexchain_tools.provenance import code_version
 from flexchain_tools.repose import PILE
 
 
 class FakeHeaps:
-    """Call as run_heap(case, run_dir, nprocs, resume). `response(case)` returns the outputs'
-    regime, angle and height ratio as a dict; every call is recorded in `calls`."""
+    """Call as run_heap(case, run_dir, nprocs, resume, allow_mixed). `response(case)` returns
+    the outputs' regime, angle and height ratio as a dict; every call is recorded in `calls`.
+    The summary records this checkout's code version, as a real run would."""
 
     def __init__(self, response):
         self.response = response
         self.calls = []
 
-    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False):
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False):
         run_dir = Path(run_dir)
         self.calls.append((case, run_dir, resume))
         if (run_dir / "summary.json").is_file():
@@ -33,6 +35,6 @@ class FakeHeaps:
                    "settled_packing": 0.47, "height_m": 0.02, "base_radius_m": 0.03,
                    "n_sectors_fitted": 8, "n_beads": case.n_beads}
         summary = {"status": "complete", "inputs": {**case_record(case), "nprocs": nprocs},
-                   "outputs": outputs}
+                   "outputs": outputs, "code": code_version()}
         (run_dir / "summary.json").write_text(json.dumps(summary))
         return summary

@@ -1,13 +1,15 @@
 """The heap workflow: build chains, write the walls, run a heap deck under mpirun, measure.
 
 A run folder holds everything of one case:
-  case.json            the case and the deck variables (written before the run)
+  case.json            the case, the deck variables and the code version that prepared it
+                       (provenance.py), written before the run
   chains.data, *.stl   the built chains and the wall meshes
   log.liggghts         LIGGGHTS's log; a resumed run writes log.resume<k>.liggghts
   dump/ vtk/ links/ restart/, final.dump, final.restart   what the deck writes
   profile.csv, heap.png  the angle-of-repose measurement
   chains.pvd, vtp/     the chains for ParaView (paraview.py)
-  summary.json         written last and atomically: its presence means the case is complete
+  summary.json         written last and atomically: its presence means the case is complete;
+                       its `code` is the version that made the heap
 """
 import json
 import math
@@ -26,6 +28,7 @@ from flexchain_tools.deck_runner import (liggghts_version, next_log_name, readab
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap_case import HeapCase, PourGeometry, case_record
 from flexchain_tools.heap_prepare import prepare
+from flexchain_tools.provenance import code_version, combined, describe, same_version
 from flexchain_tools.presets import bead_diameter
 from flexchain_tools.repose_report import analyse_dump
 from flexchain_tools.run_log import run_loops
@@ -61,7 +64,8 @@ def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     prepared = prepare(case, out_dir)
     prepared["build_chains_s"] = round(time.monotonic() - t0, 2)
     write_text_atomic(out_dir / "case.json",
-                      json.dumps({"case": case_record(case), "prepared": prepared}, indent=2))
+                      json.dumps({"case": case_record(case), "prepared": prepared,
+                                  "code": code_version()}, indent=2))
     options = " ".join(f"-var {name} {value}" for name, value in prepared["variables"].items())
     write_text_atomic(out_dir / "deck.vars", options + "\n")
     return prepared
@@ -74,33 +78,60 @@ def _check_same_case(stored: dict, case: HeapCase, out_dir: Path):
 
 
 
-def _resume_point(case: HeapCase, out_dir: Path):
-    """The stored preparation and the deck variables that continue `out_dir` from its best
-    readable restart (none: from the start)."""
+def recorded_version(run_dir: Path):
+    """The code version a run folder records: summary.json's if it is complete, else
+    case.json's; None if it records none (made before versions were recorded)."""
+    for name in ("summary.json", "case.json"):
+        if (Path(run_dir) / name).is_file():
+            return json.loads((Path(run_dir) / name).read_text()).get("code")
+    return None
+
+
+def _check_same_code(recorded, code: dict, out_dir: Path, what: str, allow_mixed: bool):
+    """Refuse to continue a folder that another code version `what` (made, prepared), unless
+    allow_mixed: its heap would be of neither version."""
+    if allow_mixed or same_version(recorded, code):
+        return
+    raise UserError(f"{out_dir} was {what} by another code version ({describe(recorded)}) than "
+                    f"this one ({describe(code)}): run the case again in another --out (or "
+                    "--force), or give --allow-mixed to continue it anyway")
+
+
+def _resume_point(case: HeapCase, out_dir: Path, code: dict, allow_mixed: bool):
+    """The stored preparation, the deck variables that continue `out_dir` from its best
+    readable restart (none: from the start) and the code version that prepared it."""
     stored = json.loads((out_dir / "case.json").read_text())
     _check_same_case(stored["case"], case, out_dir)
+    _check_same_code(stored.get("code"), code, out_dir, "prepared", allow_mixed)
+    start = {}
     for phase, restart in resume_points(out_dir, case.protocol):
         if readable_restart(out_dir, restart):
-            return stored["prepared"], {"from_restart": 1, "start_phase": phase,
-                                        "restart_in": restart.relative_to(out_dir)}
+            start = {"from_restart": 1, "start_phase": phase,
+                     "restart_in": restart.relative_to(out_dir)}
+            break
         print(f"flexchain heap: skipped {restart}: LIGGGHTS cannot read it", file=sys.stderr)
-    return stored["prepared"], {}
+    return stored["prepared"], start, stored.get("code")
 
 
-def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> dict:
+def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False,
+             allow_mixed=False) -> dict:
     """Build, run and measure one case in `out_dir`; returns the summary (also summary.json).
     With resume, a complete case returns its summary and a started one continues from its
-    last restart."""
+    last restart; a folder that another code version made or prepared is refused unless
+    allow_mixed (its summary's code is then provenance.MIXED)."""
     out_dir = Path(out_dir)
     if force and resume:
         raise UserError("--force and --resume exclude each other")
     started = time.monotonic()
+    code = code_version()
     if resume and (out_dir / "summary.json").is_file():
         summary = json.loads((out_dir / "summary.json").read_text())
         _check_same_case(summary["inputs"], case, out_dir)
+        _check_same_code(summary.get("code"), code, out_dir, "made", allow_mixed)
         return summary
     if resume and (out_dir / "case.json").is_file():
-        prepared, start = _resume_point(case, out_dir)
+        prepared, start, prepared_by = _resume_point(case, out_dir, code, allow_mixed)
+        code = combined([prepared_by, code])
         log_name = next_log_name(out_dir)
     elif resume and out_dir.exists():
         raise UserError(f"{out_dir} has no case.json: it is not a heap run folder")
@@ -151,6 +182,7 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False) -> di
         "outputs": measurement,
         "timings": timings,
         "liggghts_version": liggghts_version(result),
+        "code": code,
     }
     write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
     return summary

@@ -17,6 +17,7 @@ from flexchain_tools.atomic import write_text_atomic
 from flexchain_tools.errors import UserError
 from flexchain_tools.heap import run_heap
 from flexchain_tools.heap_case import HeapCase, case_record
+from flexchain_tools.provenance import CODE_COLUMNS, combined, version_columns
 from flexchain_tools.repose import COLUMN, EDGE, LAYER, PARTIAL, PILE, REGIMES
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.
@@ -38,10 +39,18 @@ def replica_dir(out_dir, seed) -> Path:
 
 
 def replica_record(summary: dict, run_dir) -> dict:
-    """The record of one complete run: its seed, folder and RECORD_FIELDS of its outputs."""
+    """The record of one complete run: its seed, folder, RECORD_FIELDS of its outputs and the
+    code version that made it (provenance.CODE_COLUMNS, empty if its summary has none)."""
     outputs = summary["outputs"]
     return {"seed": summary["inputs"]["seed"], "run_dir": str(run_dir),
-            **{name: outputs.get(name) for name in RECORD_FIELDS}}
+            **{name: outputs.get(name) for name in RECORD_FIELDS},
+            **version_columns(summary.get("code"))}
+
+
+def record_version(record: dict):
+    """The code version of a replica record, None if it has none."""
+    return ({name: record[name] for name in CODE_COLUMNS} if record.get("fingerprint")
+            else None)
 
 
 def aggregate(records) -> dict:
@@ -73,12 +82,14 @@ def aggregate(records) -> dict:
 
 
 def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, resume=False,
-                 known=None, stream=None) -> dict:
+                 known=None, stream=None, allow_mixed=False) -> dict:
     """Run the replicas of `case` in out_dir (see the module's doc) and return the set's summary.
 
     Complete replicas (summary.json present) are kept, started ones continued; `known` maps a
     seed to the record of a replica whose folder is gone (e.g. from a study's results.csv). A
-    replica that fails is listed under "failed"; summary.json is written only when none did."""
+    replica that fails is listed under "failed"; summary.json is written only when none did.
+    allow_mixed: as heap.run_heap; the set's code is that of its replicas (provenance.combined).
+    """
     out_dir = Path(out_dir)
     stream = stream or sys.stderr
     if out_dir.exists() and not (force or resume):
@@ -102,14 +113,14 @@ def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, 
             print(f"flexchain: running {label}", file=stream, flush=True)
         try:
             summary = run_heap(replace(case, seed=seed), run_dir, nprocs=nprocs,
-                               resume=run_dir.exists())
+                               resume=run_dir.exists(), allow_mixed=allow_mixed)
         except UserError as error:
             print(f"flexchain: {label} failed: {error}", file=stream)
             failed.append({"seed": seed, "run_dir": str(run_dir), "error": str(error)})
             continue
         records.append(replica_record(summary, run_dir))
     result = {"case": case_record(case), "replicas": records, "failed": failed,
-              "aggregate": aggregate(records)}
+              "aggregate": aggregate(records), "code": combined(map(record_version, records))}
     if not failed:
         write_text_atomic(out_dir / "summary.json", json.dumps(result, indent=2))
     return result

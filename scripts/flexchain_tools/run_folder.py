@@ -27,14 +27,16 @@ def load_summary(run_dir) -> dict:
 
 
 def load_results(sweep) -> pd.DataFrame:
-    """A sweep's results.csv (give the file or the sweep folder): one row per case."""
+    """A sweep's results.csv (give the file or the sweep folder): one row per replica and per
+    case, each with the code version that made it (commit, clean, fingerprint)."""
     path = Path(sweep)
     if path.is_dir():
         path = path / "results.csv"
     if not path.is_file():
         raise UserError(f"{path} does not exist: give a sweep folder or its results.csv")
     try:
-        return pd.read_csv(path)
+        # a commit's sha or a fingerprint of decimal digits is text all the same
+        return pd.read_csv(path, dtype={"commit": str, "fingerprint": str})
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as error:
         raise UserError(f"{path} is not a results table: {error}") from None
 

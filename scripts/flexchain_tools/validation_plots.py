@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from flexchain_tools.calibrate import plot_calibration
+from flexchain_tools.run_folder import load_results
 from flexchain_tools.sweep import draw_sweep_plots
 from flexchain_tools.transition import critical_aspect_ratios, plot_transition
 
@@ -15,7 +16,7 @@ def redraw(folder) -> list:
     """The plots of every study folder below `folder` (itself included), redrawn; their paths."""
     drawn = []
     for results in sorted(Path(folder).rglob("results.csv")):
-        drawn += draw_sweep_plots(pd.read_csv(results), results.parent)
+        drawn += draw_sweep_plots(load_results(results), results.parent)
     for transition in sorted(Path(folder).rglob("transition.csv")):
         table = pd.read_csv(transition)
         path = transition.parent / "transition.png"

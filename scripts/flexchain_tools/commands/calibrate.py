@@ -83,7 +83,7 @@ def run(args, extra):
 
     def evaluate(mu):
         results = run_sweep(grid_cases(args, mu=mu), out, replicas=args.replicas,
-                            nprocs=args.nprocs)
+                            nprocs=args.nprocs, allow_mixed=args.allow_mixed)
         write_results(results, out)
         aggregates = results[results["row"] == "aggregate"]
         return [estimate(aggregates[aggregates["chain_length"] == m].iloc[0])

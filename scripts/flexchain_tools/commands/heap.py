@@ -98,6 +98,10 @@ def register(subparsers):
     mode.add_argument("--resume", action="store_true",
                       help="continue the run in --out from its last restart (with --replicas: "
                            "skip the complete replicas, continue the started ones)")
+    parser.add_argument("--allow-mixed", action="store_true",
+                        help="with --resume: continue a folder that another code version "
+                             "prepared (case.json's code; see docs/heaps.md, \"Provenance\"); "
+                             "its summary's code is then \"mixed\"")
     parser.add_argument("--prepare-only", action="store_true",
                         help="only build the run folder (chains, meshes, deck.vars) and print "
                              "the mpirun line that runs it, e.g. for a batch script of your own")
@@ -125,7 +129,8 @@ def run(args, extra):
         print(f"then measure: scripts/flexchain repose {out / 'final.dump'}")
         return 0
     if args.replicas == 1:
-        summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume)
+        summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume,
+                           allow_mixed=args.allow_mixed)
         print_outputs(summary["outputs"])
         print(json.dumps(summary["outputs"], indent=2))
         timings = summary["timings"]
@@ -133,7 +138,7 @@ def run(args, extra):
               f"{args.nprocs} rank(s), {timings['bead_steps_per_s']:.3g} bead-steps/s")
     else:
         summary = run_replicas(case, out, args.replicas, nprocs=args.nprocs, force=args.force,
-                               resume=args.resume)
+                               resume=args.resume, allow_mixed=args.allow_mixed)
         for record in summary["replicas"]:
             print(f"seed {record['seed']}: ", end="")
             print_outputs(record)

@@ -23,6 +23,10 @@ def add_sweep_options(parser, default_out, replicas=3, least=1, lists=GRID_OPTIO
                         default=REPO_ROOT / "runs" / default_out if "<" not in default_out
                         else None,
                         help=f"study folder, one sub-folder per case (default runs/{default_out})")
+    parser.add_argument("--allow-mixed", action="store_true",
+                        help="keep the replicas in --out that another code version made (or "
+                             "that record none) beside this version's, instead of refusing; "
+                             "the plots draw their cases open (docs/heaps.md, \"Provenance\")")
 
 
 def grid_cases(args, **fixed) -> list:
@@ -62,7 +66,8 @@ def run(args, extra):
     cases = grid_cases(args)
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
-    results = run_sweep(cases, args.out, replicas=args.replicas, nprocs=args.nprocs)
+    results = run_sweep(cases, args.out, replicas=args.replicas, nprocs=args.nprocs,
+                        allow_mixed=args.allow_mixed)
     write_results(results, args.out)
     shown = results[["chain_length", "mu", "n_beads", "aspect_ratio", "row", "seed", "regime",
                      "angle_of_repose_deg", "angle_sem_deg", "height_ratio"]]

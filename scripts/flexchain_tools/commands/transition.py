@@ -39,7 +39,8 @@ def run(args, extra):
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
     results = write_results(run_sweep(cases, args.out, replicas=args.replicas,
-                                      nprocs=args.nprocs), args.out)
+                                      nprocs=args.nprocs, allow_mixed=args.allow_mixed),
+                            args.out)
     critical = write_transition(results, args.out)
     for m, entry in critical.items():
         fractions = ", ".join(f"H/D {p['reached']:.3g}: {p['piles']:.2f}" for p in entry["points"])
