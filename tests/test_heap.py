@@ -244,6 +244,23 @@ def test_kn_sets_every_stiffness_and_the_time_step(tmp_path, kn):
     assert stored["kn"] == kn and stored["dt"] == dt
 
 
+def test_the_quick_pour_run_twice_gives_the_same_final_dump_byte_for_byte(liggghts_binary,
+                                                                          tmp_path):
+    """The runs are deterministic: the same case on the same code and ranks, in two folders,
+    ends in the same final.dump (so results of one case that differ come from different code,
+    docs/heaps.md, "Provenance")."""
+    summaries, dumps = [], []
+    for name in ("first", "second"):
+        out = tmp_path / name
+        result = flexchain("heap", "--preset", "quick", "--np", 2, "--out", out)
+        assert result.returncode == 0, result.stderr[-3000:]
+        summaries.append(json.loads((out / "summary.json").read_text()))
+        dumps.append((out / "final.dump").read_bytes())
+    assert summaries[0]["inputs"]["protocol"] == "pour" and len(dumps[0]) > 10000
+    assert summaries[0]["code"] == summaries[1]["code"]
+    assert dumps[0] == dumps[1]
+
+
 def test_the_pour_lands_on_its_rough_base_and_is_measured_about_its_centre(liggghts_binary,
                                                                             tmp_path):
     out = tmp_path / "pour"
