@@ -6,18 +6,20 @@ import time
 from pathlib import Path
 
 from flexchain_tools.heap_case import case_record
+from flexchain_tools.provenance import code_version
 from flexchain_tools.repose import PILE
 
 
 class FakeHeaps:
-    """Call as run_heap(case, run_dir, nprocs, resume). `response(case)` returns the outputs'
-    regime, angle and height ratio as a dict; every call is recorded in `calls`."""
+    """Call as run_heap(case, run_dir, nprocs, resume, allow_mixed). `response(case)` returns
+    the outputs' regime, angle and height ratio as a dict; every call is recorded in `calls`.
+    The summary records this checkout's code version, as a real run would."""
 
     def __init__(self, response):
         self.response = response
         self.calls = []
 
-    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False):
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False):
         run_dir = Path(run_dir)
         self.calls.append((case, run_dir, resume))
         if (run_dir / "summary.json").is_file():
@@ -35,7 +37,7 @@ class FakeHeaps:
                    "settled_packing": 0.47, "height_m": 0.02, "base_radius_m": 0.03,
                    "n_sectors_fitted": 8, "n_beads": case.n_beads}
         summary = {"status": "complete", "inputs": {**case_record(case), "nprocs": nprocs},
-                   "outputs": outputs}
+                   "outputs": outputs, "code": code_version()}
         (run_dir / "summary.json").write_text(json.dumps(summary))
         return summary
 
@@ -52,7 +54,7 @@ class TimedHeaps(FakeHeaps):
         self.ranks = set()
         self.lock = threading.Lock()
 
-    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False):
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False):
         with self.lock:
             self.running += 1
             self.most_at_once = max(self.most_at_once, self.running)
@@ -60,7 +62,7 @@ class TimedHeaps(FakeHeaps):
         try:
             time.sleep(self.seconds(nprocs))
             with self.lock:
-                return super().__call__(case, run_dir, nprocs, force, resume)
+                return super().__call__(case, run_dir, nprocs, force, resume, allow_mixed)
         finally:
             with self.lock:
                 self.running -= 1

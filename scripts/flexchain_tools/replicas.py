@@ -5,6 +5,7 @@ s + k - 1 in the sub-folder seed<s + k - 1> (an ordinary run folder, see heap.py
 summary.json beside them holds every replica's record and the aggregate, written once every
 replica is complete.
 """
+import functools
 import json
 import math
 import shutil
@@ -18,6 +19,7 @@ from flexchain_tools.errors import UserError
 from flexchain_tools.heap import run_heap
 from flexchain_tools.heap_case import HeapCase, case_record
 from flexchain_tools.heap_runners import LocalRunner, Task
+from flexchain_tools.provenance import CODE_COLUMNS, combined, version_columns
 from flexchain_tools.repose import COLUMN, EDGE, LAYER, PARTIAL, PILE, REGIMES
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.
@@ -39,10 +41,18 @@ def replica_dir(out_dir, seed) -> Path:
 
 
 def replica_record(summary: dict, run_dir) -> dict:
-    """The record of one complete run: its seed, folder and RECORD_FIELDS of its outputs."""
+    """The record of one complete run: its seed, folder, RECORD_FIELDS of its outputs and the
+    code version that made it (provenance.CODE_COLUMNS, empty if its summary has none)."""
     outputs = summary["outputs"]
     return {"seed": summary["inputs"]["seed"], "run_dir": str(run_dir),
-            **{name: outputs.get(name) for name in RECORD_FIELDS}}
+            **{name: outputs.get(name) for name in RECORD_FIELDS},
+            **version_columns(summary.get("code"))}
+
+
+def record_version(record: dict):
+    """The code version of a replica record, None if it has none."""
+    return ({name: record[name] for name in CODE_COLUMNS} if record.get("fingerprint")
+            else None)
 
 
 def aggregate(records) -> dict:
@@ -74,13 +84,14 @@ def aggregate(records) -> dict:
 
 
 def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, resume=False,
-                 known=None, stream=None, runner=None) -> dict:
+                 known=None, stream=None, runner=None, allow_mixed=False) -> dict:
     """Run the replicas of `case` in out_dir (see the module's doc) and return the set's summary.
 
     Complete replicas (summary.json present) are kept, started ones continued; `known` maps a
     seed to the record of a replica whose folder is gone (e.g. from a study's results.csv). A
     replica that fails is listed under "failed"; summary.json is written only when none did.
-    `runner` runs the replicas (default: one at a time on `nprocs` ranks)."""
+    `runner` runs the replicas (default: one at a time on `nprocs` ranks). allow_mixed: as
+    heap.run_heap; the set's code is that of its replicas (provenance.combined)."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not (force or resume):
         raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
@@ -88,10 +99,10 @@ def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, 
     if force and out_dir.exists():
         shutil.rmtree(out_dir)
     runner = runner or LocalRunner(1, nprocs, stream)
-    return run_replica_sets([(case, out_dir, replicas, known)], runner, stream)[0]
+    return run_replica_sets([(case, out_dir, replicas, known)], runner, stream, allow_mixed)[0]
 
 
-def run_replica_sets(sets, runner, stream=None) -> list:
+def run_replica_sets(sets, runner, stream=None, allow_mixed=False) -> list:
     """Run the replica sets [(case, out_dir, replicas, known)] (as run_replicas) with one
     runner, so that the replicas of every set share its jobs; returns their summaries."""
     stream = stream or sys.stderr
@@ -107,7 +118,8 @@ def run_replica_sets(sets, runner, stream=None) -> list:
             if (run_dir / "summary.json").is_file():
                 print(f"flexchain: {label} is complete, skipped", file=stream)
                 try:                # returns the summary, once it is the same case
-                    outcome = run_heap(replace(case, seed=seed), run_dir, resume=True)
+                    outcome = run_heap(replace(case, seed=seed), run_dir, resume=True,
+                                       allow_mixed=allow_mixed)
                 except UserError as error:
                     outcome = error
                 plan.append((seed, run_dir, outcome))
@@ -120,7 +132,7 @@ def run_replica_sets(sets, runner, stream=None) -> list:
                 tasks.append(task)
                 plan.append((seed, run_dir, task))
         plans.append((case, out_dir, plan))
-    ran = runner.run(tasks, run_heap)
+    ran = runner.run(tasks, functools.partial(run_heap, allow_mixed=allow_mixed))
     return [_replica_set_summary(case, out_dir, plan, ran, stream)
             for case, out_dir, plan in plans]
 
@@ -138,7 +150,7 @@ def _replica_set_summary(case, out_dir, plan, ran, stream) -> dict:
         else:
             records.append(outcome)          # a record from the study's results
     result = {"case": case_record(case), "replicas": records, "failed": failed,
-              "aggregate": aggregate(records)}
+              "aggregate": aggregate(records), "code": combined(map(record_version, records))}
     if not failed:
         write_text_atomic(out_dir / "summary.json", json.dumps(result, indent=2))
     return result

@@ -89,7 +89,7 @@ def run(args, extra):
 
     def evaluate(mu):
         results = run_sweep(grid_cases(args, mu=mu), out, replicas=args.replicas,
-                            runner=runner)
+                            runner=runner, allow_mixed=args.allow_mixed)
         write_results(results, out)
         aggregates = results[results["row"] == "aggregate"]
         return [estimate(aggregates[aggregates["chain_length"] == m].iloc[0])

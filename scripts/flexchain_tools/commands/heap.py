@@ -41,8 +41,8 @@ def add_case_options(parser, lists=(), without=()):
                              "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
                              "for a cluster); see docs/heaps.md")
     option("beads", "--beads", type=int, metavar="N",
-           help="number of beads instead of the preset's (whole chains: rounded down to a "
-                "multiple of M)")
+           help="number of beads instead of the preset's: a whole number of chains, a "
+                "multiple of M")
     option("aspect_ratio", "--aspect-ratio", type=float, metavar="H/D",
            help="lift: aspect ratio H/D of the settled column instead of the preset's for this "
                 "M; the tube radius follows from the beads and the settled packing "
@@ -100,6 +100,10 @@ def register(subparsers):
     mode.add_argument("--resume", action="store_true",
                       help="continue the run in --out from its last restart (with --replicas: "
                            "skip the complete replicas, continue the started ones)")
+    parser.add_argument("--allow-mixed", action="store_true",
+                        help="with --resume: continue a folder that another code version "
+                             "prepared (case.json's code; see docs/heaps.md, \"Provenance\"); "
+                             "its summary's code is then \"mixed\"")
     parser.add_argument("--prepare-only", action="store_true",
                         help="only build the run folder (chains, meshes, deck.vars) and print "
                              "the mpirun line that runs it, e.g. for a batch script of your own")
@@ -128,7 +132,8 @@ def run(args, extra):
         print(f"then measure: scripts/flexchain repose {out / 'final.dump'}")
         return 0
     if args.replicas == 1:
-        summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume)
+        summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume,
+                           allow_mixed=args.allow_mixed)
         print_outputs(summary["outputs"])
         print(json.dumps(summary["outputs"], indent=2))
         timings = summary["timings"]
@@ -136,7 +141,7 @@ def run(args, extra):
               f"{args.nprocs} rank(s), {timings['bead_steps_per_s']:.3g} bead-steps/s")
     else:
         summary = run_replicas(case, out, args.replicas, nprocs=args.nprocs, force=args.force,
-                               resume=args.resume)
+                               resume=args.resume, allow_mixed=args.allow_mixed)
         for record in summary["replicas"]:
             print(f"seed {record['seed']}: ", end="")
             print_outputs(record)

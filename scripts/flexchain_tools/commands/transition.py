@@ -41,7 +41,8 @@ def run(args, extra):
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
     results = write_results(run_sweep(cases, args.out, replicas=args.replicas,
-                                      runner=study_runner(args, layout, args.out)), args.out)
+                                      runner=study_runner(args, layout, args.out),
+                                      allow_mixed=args.allow_mixed), args.out)
     critical = write_transition(results, args.out)
     for m, entry in critical.items():
         fractions = ", ".join(f"H/D {p['reached']:.3g}: {p['piles']:.2f}" for p in entry["points"])
