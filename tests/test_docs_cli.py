@@ -8,10 +8,10 @@ it as written. Each documented command's --help must work, and every command mus
 somewhere.
 
 The `heap` and `sweep` lines, in code blocks and in inline code, are also run as far as they can
-run without LIGGGHTS: a `heap` line with `--prepare-only` into a temporary folder (it builds the
-chains, the meshes and deck.vars), so that a case the code refuses fails here; a `sweep` line
-the same way if sweep has `--prepare-only`, else through its real parser and the validation of
-every case of its grid. A line with a placeholder (`<...>`, `...`) is skipped, with the reason.
+run without LIGGGHTS: with `--prepare-only` into a temporary folder (it builds the chains, the
+meshes and deck.vars of the heap, or of each case's first replica of the sweep), so that a case
+the code refuses fails here. A line with a placeholder (`<...>`, `...`) is skipped, with the
+reason.
 """
 import argparse
 import contextlib
@@ -23,9 +23,6 @@ from dataclasses import dataclass
 import pytest
 
 from flexchain_tools.cli import COMMAND_MODULES, build_parser, main
-from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import grid_cases
-from flexchain_tools.errors import UserError
 from flexchain_tools.liggghts import REPO_ROOT
 
 DOCS = [REPO_ROOT / "README.md", REPO_ROOT / "BENCHMARKS.md",
@@ -206,23 +203,7 @@ def test_a_documented_heap_or_sweep_line_runs_as_far_as_it_can(line, tmp_path):
     if placeholder:
         pytest.skip(f"{line}: a placeholder ({placeholder.group(0)!r}), nothing to run")
     command, *argv = shlex.split(line.text)[1:]
-    parser = subparsers()[command]
-    prepares = any("--prepare-only" in action.option_strings for action in parser._actions)
-    if prepares:
-        out = tmp_path / "run"
-        code, output = run_main([command, *without_where(argv), "--out", str(out),
-                                 "--prepare-only"])
-        assert code == 0, f"{line}: refused with --prepare-only (exit {code}):\n{output}"
-        assert out.is_dir(), f"{line}: --prepare-only wrote no {out}"
-        return
-    stderr = io.StringIO()
-    try:
-        with contextlib.redirect_stderr(stderr):
-            args = build_parser().parse_args([command, *argv])
-        check_replicas(args.replicas)
-        cases = grid_cases(args)
-    except SystemExit as refused:
-        pytest.fail(f"{line}: refused ({refused.code}): {stderr.getvalue().strip()}")
-    except UserError as refused:
-        pytest.fail(f"{line}: refused: {refused}")
-    assert cases, f"{line}: a grid without cases"
+    out = tmp_path / "run"
+    code, output = run_main([command, *without_where(argv), "--out", str(out), "--prepare-only"])
+    assert code == 0, f"{line}: refused with --prepare-only (exit {code}):\n{output}"
+    assert out.is_dir(), f"{line}: --prepare-only wrote no {out}"

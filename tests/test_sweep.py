@@ -126,6 +126,19 @@ def test_the_grid_is_the_product_of_every_list(tmp_path, fake):
     assert "lift-M12-mu0.3-quick-N1440-v0.2-ar2" in names and len(names) == 8
 
 
+def test_prepare_only_prepares_each_cases_first_replica_and_runs_nothing(tmp_path, fake, capsys):
+    out = tmp_path / "prep"
+    assert sweep(out, "--chain-length", 1, 12, "--seed", 4, "--prepare-only") == 0
+    for m in (1, 12):
+        folder = out / f"lift-M{m}-mu0.3-quick-seed4" / "seed4"
+        assert (folder / "case.json").is_file() and (folder / "deck.vars").is_file()
+        assert not (folder.parent / "seed5").exists()
+    assert fake.calls == [] and not (out / "results.csv").exists()
+    assert capsys.readouterr().out.count("prepared ") == 2
+    assert sweep(out, "--chain-length", 1, "--seed", 4, "--prepare-only") == 0
+    assert "kept " in capsys.readouterr().out
+
+
 def test_beads_that_follow_the_chain_length_make_no_curve_of_their_own(tmp_path, fake):
     out = tmp_path / "by-M"
     assert main(["sweep", "--chain-length", "1", "12", "--replicas", "1", "--out", str(out)]) == 0

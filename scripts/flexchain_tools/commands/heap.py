@@ -125,11 +125,7 @@ def run(args, extra):
             raise UserError("--prepare-only prepares one run folder: leave out --replicas")
         with RunLock(out):
             create_run_folder(case, out, force=args.force)
-        launcher = " ".join(mpirun_prefix(args.nprocs) + [str(LIGGGHTS_BINARY)])
-        print(f"prepared {out}; run it with:")
-        print(f"  cd {out} && {launcher} -in {INPUTS / f'in.heap_{args.protocol}'} "
-              "$(cat deck.vars)")
-        print(f"then measure: scripts/flexchain repose {out / 'final.dump'}")
+        print_how_to_run(out, args.protocol, args.nprocs)
         return 0
     if args.replicas == 1:
         summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume,
@@ -151,6 +147,14 @@ def run(args, extra):
             return 1
     print(f"run folder: {out}")
     return 0
+
+
+def print_how_to_run(folder, protocol, nprocs):
+    """What --prepare-only prints: the folder, the line that runs its deck, the measurement."""
+    launcher = " ".join(mpirun_prefix(nprocs) + [str(LIGGGHTS_BINARY)])
+    print(f"prepared {folder}; run it with:")
+    print(f"  cd {folder} && {launcher} -in {INPUTS / f'in.heap_{protocol}'} $(cat deck.vars)")
+    print(f"then measure: scripts/flexchain repose {folder / 'final.dump'}")
 
 
 def print_outputs(outputs):

@@ -5,15 +5,18 @@ import sys
 from pathlib import Path
 
 from flexchain_tools.commands.heap import (GRID_OPTIONS, add_case_options, case_from_args,
-                                           check_replicas)
+                                           check_replicas, print_how_to_run)
 from flexchain_tools.errors import UserError
+from flexchain_tools.heap import create_run_folder
 from flexchain_tools.heap_case import case_name
 from flexchain_tools.heap_runners import LocalRunner
 from flexchain_tools.layout import Layout, choose_layout
 from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.replicas import replica_dir
+from flexchain_tools.run_lock import RunLock
 from flexchain_tools.slurm_array import SlurmRunner, require_sbatch
 from flexchain_tools.study import record_command
-from flexchain_tools.sweep import run_sweep, write_results
+from flexchain_tools.sweep import case_dir, run_sweep, write_results
 
 
 def add_sweep_options(parser, default_out, replicas=3, least=1, lists=GRID_OPTIONS, without=()):
@@ -91,13 +94,33 @@ def register(subparsers):
                     "standard error), repose_vs_<parameter>.png for each other parameter "
                     "varied, and command.txt into --out.")
     add_sweep_options(parser, "sweep")
+    parser.add_argument("--prepare-only", action="store_true",
+                        help="build the chains, walls and deck variables of each case's first "
+                             "replica (seed --seed) in its folder, print how to run them, and "
+                             "stop: no heap runs, no results.csv")
     parser.set_defaults(func=run)
+
+
+def prepare_cases(cases, out: Path, nprocs: int):
+    """The --prepare-only of a sweep: each case's first replica folder, as heap --prepare-only
+    makes it; a folder that exists is left as it is."""
+    for case in cases:
+        folder = replica_dir(case_dir(out, case), case.seed)
+        if folder.exists():
+            print(f"kept {folder}: it exists")
+            continue
+        with RunLock(folder):
+            create_run_folder(case, folder)
+        print_how_to_run(folder, case.protocol, nprocs)
 
 
 def run(args, extra):
     check_replicas(args.replicas)
     layout = study_layout(args)
     cases = grid_cases(args)
+    if args.prepare_only:
+        prepare_cases(cases, args.out, layout.nprocs)
+        return 0
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
     results = run_sweep(cases, args.out, replicas=args.replicas,
