@@ -17,8 +17,10 @@ from flexchain_tools.chain_statistics import core_packing, snapshot_statistics
 from flexchain_tools.dump import LinkSnapshot, read_links, read_snapshot
 from flexchain_tools.repose import measure_heap
 from flexchain_tools.run_folder import RunFolder
+from flexchain_tools.presets import PRESETS
 
-L0, THETA0, DT = 1e-3, 140.0, 2.5e-6     # the quick preset's (model.settings, case.json)
+L0, THETA0 = 1e-3, 140.0                 # model.settings
+DT = PRESETS["quick"].dt                 # the quick preset's time step
 REQUIRED_COLUMNS = ["step", "time_s", "z_mean", "z_nc_mean", "z_nc_same_chain_mean",
                     "z_nc_other_chain_mean", "z_links_mean", "taut_fraction", "slack_fraction",
                     "touching_fraction", "at_stop_fraction", "core_packing_fraction"]

@@ -213,8 +213,9 @@ def test_prepare_only_writes_a_folder_that_its_printed_line_runs(liggghts_binary
     result = flexchain("heap", "--protocol", "lift", "--preset", "quick", "--prepare-only",
                        "--out", out)
     assert result.returncode == 0, result.stderr
+    # run.lock: the folder's lock file, held while a run writes it (free now)
     assert {p.name for p in out.iterdir()} == {"case.json", "chains.data", "cylinder.stl",
-                                               "deck.vars"}
+                                               "deck.vars", "run.lock"}
     line = re.search(r"^  (cd .*)$", result.stdout, re.MULTILINE).group(1)
     ran = subprocess.run(["bash", "-c", line], capture_output=True, text=True, timeout=600)
     assert ran.returncode == 0 and "flexchain: finished" in ran.stdout, ran.stdout[-3000:]

@@ -10,8 +10,9 @@ from vtk.util.numpy_support import vtk_to_numpy
 from conftest import flexchain
 from flexchain_tools.dump import read_links, read_snapshot
 from flexchain_tools.run_folder import RunFolder
+from flexchain_tools.presets import PRESETS
 
-DT, L0 = 2.5e-6, 1e-3   # the quick preset's
+DT, L0 = PRESETS["quick"].dt, 1e-3   # the quick preset's time step; model.settings' l0
 
 
 def read_vtp(path):

@@ -227,7 +227,7 @@ def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
     assert states == {"COMPLETED"}, slurm.logs()
     sweep(out, "--slurm")                                  # collects
     local = tmp_path / "local"
-    sweep(local, "--jobs", 1)
+    sweep(local, "--jobs", "1")
     with_slurm, without = (pd.read_csv(folder / "results.csv").drop(columns="run_dir")
                            for folder in (out, local))
     assert len(with_slurm) == 6 and (with_slurm["row"] == "replica").sum() == 4
@@ -235,7 +235,7 @@ def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
 
 
 @pytest.mark.parametrize("protocol, overrides", [
-    ("pour", {}), ("pour", {"beads": 1000, "kn": 1e5, "base": "flat"}),
+    ("pour", {}), ("pour", {"beads": 1008, "kn": 1e5, "base": "flat"}),
     ("lift", {"lift_speed": 0.016, "aspect_ratio": 2.5, "seed": 7}), ("lift", {"mu": 0.123456})])
 def test_an_array_task_gets_the_heap_options_of_its_case(protocol, overrides):
     from flexchain_tools.cli import build_parser

@@ -76,10 +76,11 @@ class Preset:
 
     def beads(self, chain_length: int) -> int:
         """The preset's bead count for chains of `chain_length`: the whole chains that fit in
-        its count (the count itself if that is less than one chain, which a case refuses)."""
+        its count (the count itself if that is less than one chain, or if the chain length is
+        not a valid one: a case refuses both)."""
         n = (self.n_beads if isinstance(self.n_beads, int)
              else int(round(by_chain_length(self.n_beads, chain_length))))
-        return n - n % chain_length if n >= chain_length else n
+        return n - n % chain_length if 1 <= chain_length <= n else n
 
 
 # The default pour's beads by chain length: the smallest of 4,800 and 9,600 beads whose heap at
