@@ -22,8 +22,8 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "scripts"))
 
-from flexchain_tools.chain_builder import Cylinder, build_chains  # noqa: E402
-from flexchain_tools.model_settings import MODEL_SETTINGS  # noqa: E402
+from flexchain_tools.model.chain_builder import Cylinder, build_chains  # noqa: E402
+from flexchain_tools.model.model_settings import MODEL_SETTINGS  # noqa: E402
 
 SQUEEZE = 0.8      # positions scaled by this about the axis: packing 0.3 -> 0.59, beads touch
 DT = 8e-7
@@ -75,7 +75,7 @@ def main():
         print("|---|---|---|---|")
         for repeat in range(args.repeat):
             peak = Path(scratch) / f"peak{repeat}"
-            command = [sys.executable, "-m", "flexchain_tools.peak_memory", str(peak),
+            command = [sys.executable, "-m", "flexchain_tools.benchmark.peak_memory", str(peak),
                        sys.executable, "-m", "flexchain_tools", "analyse", str(folder),
                        "--out", str(Path(scratch) / f"analysis{repeat}")]
             start = time.perf_counter()

@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 sys.path.insert(0, str(ROOT / "tests"))
 
 import flex_reference as ref  # noqa: E402
-from flexchain_tools.liggghts import run_liggghts  # noqa: E402
+from flexchain_tools.running.liggghts import run_liggghts  # noqa: E402
 
 N_CHAINS, N_BEADS, LINK = 100, 24, 0.0025
 

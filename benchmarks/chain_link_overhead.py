@@ -22,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
-from flexchain_tools.liggghts import run_liggghts  # noqa: E402
+from flexchain_tools.running.liggghts import run_liggghts  # noqa: E402
 
 D0 = 2.0e-3        # bead diameter, m
 LINK = 2.5e-3      # centre distance along a chain: gap 0.5 mm, inside the soft range

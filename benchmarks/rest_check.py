@@ -23,14 +23,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
-from flexchain_tools.dump import read_snapshot  # noqa: E402
-from flexchain_tools.deck_runner import run_deck  # noqa: E402
-from flexchain_tools.heap import create_run_folder  # noqa: E402
-from flexchain_tools.heap_case import HeapCase  # noqa: E402
-from flexchain_tools.presets import PRESETS  # noqa: E402
-from flexchain_tools.liggghts import thermo_tables  # noqa: E402
-from flexchain_tools.repose import measure_heap  # noqa: E402
-from flexchain_tools.model_settings import read_model_settings  # noqa: E402
+from flexchain_tools.measure.dump import read_snapshot  # noqa: E402
+from flexchain_tools.measure.repose import measure_heap  # noqa: E402
+from flexchain_tools.model.heap_case import HeapCase  # noqa: E402
+from flexchain_tools.model.model_settings import read_model_settings  # noqa: E402
+from flexchain_tools.model.presets import PRESETS  # noqa: E402
+from flexchain_tools.running.deck_runner import run_deck  # noqa: E402
+from flexchain_tools.running.heap import create_run_folder  # noqa: E402
+from flexchain_tools.running.liggghts import thermo_tables  # noqa: E402
 
 OUTPUT_SETTINGS = read_model_settings(Path(__file__).resolve().parents[1] / "inputs" / "heap_output.in")
 

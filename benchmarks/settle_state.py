@@ -22,17 +22,17 @@ from pathlib import Path
 
 def settle(repo: Path, out: Path, chain_length: int, preset: str, seed: int, nprocs: int) -> dict:
     sys.path.insert(0, str(repo / "scripts"))
-    from flexchain_tools.checkout import INPUTS
-    from flexchain_tools.heap import create_run_folder
-    from flexchain_tools.heap_case import HeapCase
-    from flexchain_tools.presets import PRESETS
-    from flexchain_tools.chain_builder import bead_volume
-    from flexchain_tools.liggghts import liggghts_command
-    from flexchain_tools.model_settings import read_model_settings
+    from flexchain_tools.core.checkout import INPUTS
+    from flexchain_tools.running.heap import create_run_folder
+    from flexchain_tools.model.heap_case import HeapCase
+    from flexchain_tools.model.presets import PRESETS
+    from flexchain_tools.model.chain_builder import bead_volume
+    from flexchain_tools.running.liggghts import liggghts_command
+    from flexchain_tools.model.model_settings import read_model_settings
     try:
-        from flexchain_tools.run_log import run_loops
+        from flexchain_tools.running.run_log import run_loops
     except ImportError:    # a checkout from before run_log.py
-        from flexchain_tools.liggghts import run_loops
+        from flexchain_tools.running.liggghts import run_loops
 
     case = HeapCase("lift", chain_length, 0.3, PRESETS[preset], seed)
     prepared = create_run_folder(case, out)

@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexchain_tools.dump import read_local, read_snapshot
-from flexchain_tools.liggghts import LiggghtsError, run_liggghts
+from flexchain_tools.measure.dump import read_local, read_snapshot
+from flexchain_tools.running.liggghts import LiggghtsError, run_liggghts
 
 STEEL = 7850.0      # kg/m^3
 D0 = 2.0e-3         # m, the model's bead diameter

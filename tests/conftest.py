@@ -9,8 +9,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
 
-from flexchain_tools.liggghts import (LIGGGHTS_BINARY, REPO_ROOT, run_liggghts,  # noqa: E402
-                                      thermo_tables)
+from flexchain_tools.running.liggghts import (LIGGGHTS_BINARY, REPO_ROOT,  # noqa: E402
+                                              run_liggghts, thermo_tables)
 
 DECKS = Path(__file__).resolve().parent / "decks"
 
@@ -76,6 +76,6 @@ def quick_run(liggghts_binary, tmp_path_factory):
 def no_measured_layout(tmp_path_factory, monkeypatch):
     """The studies' default --jobs and --np do not come from this machine's layout.json
     (layout.py) unless a test stores one: each test gets an empty place for it."""
-    from flexchain_tools import layout
+    from flexchain_tools.running import layout
     place = tmp_path_factory.mktemp("layout") / "layout.json"
     monkeypatch.setattr(layout, "layout_path", lambda: place)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexchain_tools.dump import read_snapshots as read_dump  # {step: frame by id}
+from flexchain_tools.measure.dump import read_snapshots as read_dump  # {step: frame by id}
 
 
 def bead_mass(diameter, density):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flexchain_tools.dump import read_snapshots as read_dump  # {step: frame by id}
+from flexchain_tools.measure.dump import read_snapshots as read_dump  # {step: frame by id}
 
 DIAMETER = 0.002          # m, the model's d0
 DENSITY = 7850.0          # kg/m^3, steel

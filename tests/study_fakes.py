@@ -5,9 +5,9 @@ import threading
 import time
 from pathlib import Path
 
-from flexchain_tools.heap_case import case_record
-from flexchain_tools.provenance import code_version
-from flexchain_tools.repose import PILE
+from flexchain_tools.measure.repose import PILE
+from flexchain_tools.model.heap_case import case_record
+from flexchain_tools.running.provenance import code_version
 
 
 class FakeHeaps:

@@ -13,11 +13,11 @@ from analysis_reference import (chain_shapes, coordination, data_topology, flex_
                                 link_gaps, lattice_cone)
 from conftest import flexchain
 from repose_reference import dump_text
-from flexchain_tools.chain_statistics import core_packing, snapshot_statistics
-from flexchain_tools.dump import LinkSnapshot, read_links, read_snapshot
-from flexchain_tools.repose import measure_heap
-from flexchain_tools.run_folder import RunFolder
-from flexchain_tools.presets import PRESETS
+from flexchain_tools.measure.chain_statistics import core_packing, snapshot_statistics
+from flexchain_tools.measure.dump import LinkSnapshot, read_links, read_snapshot
+from flexchain_tools.measure.repose import measure_heap
+from flexchain_tools.measure.run_folder import RunFolder
+from flexchain_tools.model.presets import PRESETS
 
 L0, THETA0 = 1e-3, 140.0                 # model.settings
 DT = PRESETS["quick"].dt                 # the quick preset's time step

@@ -8,9 +8,9 @@ import subprocess
 import pandas as pd
 import pytest
 
-from flexchain_tools.bench import (BREAKDOWN, CASES, format_report, summary_table,
-                                   target_ratios, verdict)
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.benchmark.bench import (BREAKDOWN, CASES, format_report, summary_table,
+                                             target_ratios, verdict)
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 BEADS = 2000          # 83 chains of 24: 1992 beads
 STEPS = 200

@@ -9,8 +9,8 @@ from scipy import stats
 from vtk.util.numpy_support import vtk_to_numpy
 
 from conftest import DECKS
-from flexchain_tools.dump import read_snapshot
-from flexchain_tools.liggghts import LIGGGHTS_BINARY
+from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.running.liggghts import LIGGGHTS_BINARY
 
 SETTLE_DECK = DECKS / "in.stock_settle"
 N_SPHERES = 6 * 6 * 8
@@ -28,7 +28,7 @@ def test_build_produces_executable():
 def settled(liggghts_binary, tmp_path_factory):
     """The last thermo line and the settled heights (m, sorted) of the stock settle deck, on 1
     and on 2 MPI ranks."""
-    from flexchain_tools.liggghts import run_liggghts, thermo_tables
+    from flexchain_tools.running.liggghts import run_liggghts, thermo_tables
 
     final = {}
     for nprocs in (1, 2):

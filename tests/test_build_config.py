@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from flexchain_tools import bench_packing
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.benchmark import bench_packing
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 PRISTINE_SRC = REPO_ROOT / "build" / "_deps" / "liggghts-pristine" / "LIGGGHTS-PUBLIC-3.8.0" / "src"
 

@@ -7,9 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flexchain_tools import replicas
-from flexchain_tools.calibrate import Estimate, calibrate
 from flexchain_tools.cli import main
+from flexchain_tools.studies import replicas
+from flexchain_tools.studies.calibrate import Estimate, calibrate
 from study_fakes import FakeHeaps
 
 

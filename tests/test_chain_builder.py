@@ -7,11 +7,11 @@ import pytest
 from scipy import stats
 from scipy.spatial import cKDTree
 
-from flexchain_tools.chain_builder import (Box, Cylinder, _cap_directions, build_chains,
-                                           chains_for_fill_height, write_data_file)
 from flexchain_tools.cli import main
-from flexchain_tools.dump import read_snapshot
-from flexchain_tools.errors import UserError
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.model.chain_builder import (Box, Cylinder, _cap_directions, build_chains,
+                                                 chains_for_fill_height, write_data_file)
 
 D = 2e-3
 L0 = 1e-3

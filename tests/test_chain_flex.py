@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import flex_reference as ref
-from flexchain_tools.liggghts import LiggghtsError
+from flexchain_tools.running.liggghts import LiggghtsError
 
 # angle types: (k_theta N/rad, theta0 deg, damping)
 TYPES = {1: (10.0, 140.0, 0.0), 2: (5.0, 180.0, 0.0), 3: (20.0, 140.0, 0.8)}
@@ -132,7 +132,7 @@ def kinds(*names, rows=TRIPLETS):
 @pytest.fixture(scope="module")
 def serial(tmp_path_factory, liggghts_binary):
     """The shared data file, run 0 on 1 rank with newton off off and per-atom energies."""
-    from flexchain_tools.liggghts import run_liggghts
+    from flexchain_tools.running.liggghts import run_liggghts
 
     workdir = tmp_path_factory.mktemp("flex_serial")
     data = write_triplets(workdir)

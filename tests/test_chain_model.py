@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from flexchain_tools.dump import read_snapshot
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 D0 = 2e-3
 DENSITY = 7850.0

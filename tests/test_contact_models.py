@@ -13,7 +13,7 @@ import pytest
 from contact_reference import (HEADER, Bead, Material, bead_lines, contact_series,
                                fixed_geometry_deck, material_fixes, model_settings, read_dump,
                                series)
-from flexchain_tools.liggghts import LiggghtsError
+from flexchain_tools.running.liggghts import LiggghtsError
 
 D = 0.002
 R = D / 2

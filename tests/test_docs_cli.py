@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import pytest
 
 from flexchain_tools.cli import COMMAND_MODULES, build_parser, main
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 DOCS = [REPO_ROOT / "README.md", REPO_ROOT / "BENCHMARKS.md",
         *sorted((REPO_ROOT / "docs").glob("*.md"))]

@@ -1,7 +1,7 @@
 """dump.read_local: the rows of a `dump local` file (compute bond/local and property/local)."""
 import pytest
 
-from flexchain_tools.dump import DumpError, dump_steps, read_local, read_snapshot
+from flexchain_tools.measure.dump import DumpError, dump_steps, read_local, read_snapshot
 
 LOCAL = """\
 ITEM: TIMESTEP

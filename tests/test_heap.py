@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from conftest import flexchain
-from flexchain_tools.dump import read_snapshot
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap_case import (MIN_TUBE_DIAMETERS, container_radius,
-                                       lift_tube_radius, make_case, settled_packing, tube_radius)
-from flexchain_tools.presets import PRESETS, by_chain_length
-from flexchain_tools.rough_base import BASE_MOLECULE
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.model.heap_case import (MIN_TUBE_DIAMETERS, container_radius,
+                                             lift_tube_radius, make_case, settled_packing,
+                                             tube_radius)
+from flexchain_tools.model.presets import PRESETS, by_chain_length
+from flexchain_tools.model.rough_base import BASE_MOLECULE
 
 
 def check_regime_fields(outputs, stdout, protocol="lift"):

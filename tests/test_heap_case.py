@@ -3,9 +3,9 @@ and case.json come from the same case record, and options that make no case of t
 refused."""
 import pytest
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap_case import case_name, case_record, make_case
-from flexchain_tools.presets import PRESETS, stable_time_step
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.heap_case import case_name, case_record, make_case
+from flexchain_tools.model.presets import PRESETS, stable_time_step
 
 
 @pytest.mark.parametrize("preset, dt", [("quick", 2.6e-6), ("default", 8.1e-6),

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from flexchain_tools.deck_runner import resume_points
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.running.deck_runner import resume_points
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 CASE = ["--protocol", "lift", "--preset", "quick", "--chain-length", 12, "--mu", 0.3, "--np", 2]
 

@@ -3,19 +3,21 @@ import subprocess
 import sys
 import textwrap
 
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 PROGRAM = textwrap.dedent("""
     import sys
     import matplotlib
     matplotlib.use("svg")            # the caller's choice, e.g. a notebook's inline backend
     sys.path[:0] = [{scripts!r}, {tests!r}]
-    from flexchain_tools.heap_plot import plot_heap
-    from flexchain_tools.repose import measure_heap
+    from flexchain_tools.measure.heap_plot import plot_heap
+    from flexchain_tools.measure.repose import measure_heap
     # every module that draws (analysis_plot chose Agg when it was imported)
-    import flexchain_tools.analysis_plot, flexchain_tools.calibrate, flexchain_tools.sweep
-    import flexchain_tools.transition
-    from flexchain_tools.figures import new_figure, save_png
+    import flexchain_tools.measure.analysis_plot
+    import flexchain_tools.studies.calibrate
+    import flexchain_tools.studies.sweep
+    import flexchain_tools.studies.transition
+    from flexchain_tools.measure.figures import new_figure, save_png
     figure, axes = new_figure()
     axes.plot([0, 1], [1, 0])
     save_png(figure, {png!r} + ".line.png")

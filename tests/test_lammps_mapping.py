@@ -18,11 +18,11 @@ import pytest
 import flex_reference
 from chain_reference import LinkCoeffs, link_force
 from contact_reference import Bead, Material, contact_mass, contact_series, normal_force
-from flexchain_tools import lammps_case, lammps_env
-from flexchain_tools.chain_builder import Box, ChainSet, build_chains, write_data_file
-from flexchain_tools.dump import read_snapshots
-from flexchain_tools.liggghts import thermo_tables
-from flexchain_tools.model_settings import read_model_settings
+from flexchain_tools.benchmark import lammps_case, lammps_env
+from flexchain_tools.measure.dump import read_snapshots
+from flexchain_tools.model.chain_builder import Box, ChainSet, build_chains, write_data_file
+from flexchain_tools.model.model_settings import read_model_settings
+from flexchain_tools.running.liggghts import thermo_tables
 
 MODEL = read_model_settings()
 D0, L0 = MODEL["d0"], MODEL["l0"]

@@ -3,9 +3,9 @@ by run_log: tests/test_run_log.py)."""
 import numpy as np
 import pytest
 
-from flexchain_tools import lammps_case, lammps_env
-from flexchain_tools.errors import UserError
-from flexchain_tools.model_settings import read_model_settings
+from flexchain_tools.benchmark import lammps_case, lammps_env
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.model_settings import read_model_settings
 
 MODEL = read_model_settings()
 

@@ -4,9 +4,9 @@ the same order, on 1 and 2 ranks with newton_bond off as in the decks; and the r
 import numpy as np
 import pytest
 
-from flexchain_tools.chain_builder import Cylinder, build_chains, write_data_file
-from flexchain_tools.dump import DumpError, read_links, read_snapshot
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.measure.dump import DumpError, read_links, read_snapshot
+from flexchain_tools.model.chain_builder import Cylinder, build_chains, write_data_file
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 RADIUS = 0.008        # the tube (m)
 DT = 2.5e-6
@@ -40,7 +40,7 @@ def chains():
 @pytest.fixture(scope="module", params=[1, 2], ids=["1rank", "2ranks"])
 def falling_chains(request, chains, liggghts_binary, tmp_path_factory):
     """Chains falling into a tube for 3000 steps, dumped every 1000 steps and at the end."""
-    from flexchain_tools.liggghts import run_liggghts
+    from flexchain_tools.running.liggghts import run_liggghts
 
     workdir = tmp_path_factory.mktemp(f"links_np{request.param}")
     top = chains.fill_height + 0.004

@@ -8,8 +8,8 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkIOGeometry import vtkSTLReader
 
 from contact_reference import Material, material_fixes
-from flexchain_tools import meshes
-from flexchain_tools.dump import read_snapshot
+from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.model import meshes
 
 R = 1e-3                   # bead radius (m)
 TUBE_RADIUS = 0.009

@@ -1,8 +1,8 @@
-"""flexchain_tools.model_settings: the index variables of inputs/model.settings as numbers."""
+"""flexchain_tools.model.model_settings: the index variables of inputs/model.settings as numbers."""
 import pytest
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.model_settings import read_model_settings
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.model_settings import read_model_settings
 
 
 def test_the_seed_file_with_its_substitutions():

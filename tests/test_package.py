@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +57,8 @@ API = """
 import json, sys
 from pathlib import Path
 import flexchain_tools
-from flexchain_tools import (read_snapshot, read_snapshots, read_links, measure_heap,
-                             load_summary, load_results, RunFolder, analyse)
+from flexchain_tools import (read_snapshot, read_snapshots, read_links, measure_heap, load_summary,
+                             load_results, RunFolder, analyse)
 run = Path(sys.argv[1])
 print(json.dumps({
     "module": flexchain_tools.__file__,

@@ -8,9 +8,9 @@ import vtk
 from vtk.util.numpy_support import vtk_to_numpy
 
 from conftest import flexchain
-from flexchain_tools.dump import read_links, read_snapshot
-from flexchain_tools.run_folder import RunFolder
-from flexchain_tools.presets import PRESETS
+from flexchain_tools.measure.dump import read_links, read_snapshot
+from flexchain_tools.measure.run_folder import RunFolder
+from flexchain_tools.model.presets import PRESETS
 
 DT, L0 = PRESETS["quick"].dt, 1e-3   # the quick preset's time step; model.settings' l0
 

@@ -17,10 +17,10 @@ import numpy as np
 import pytest
 
 from conftest import DECKS, flexchain
-from flexchain_tools.checkout import INPUTS
-from flexchain_tools.dump import read_snapshot
-from flexchain_tools.liggghts import run_liggghts
-from flexchain_tools.rough_base import BASE_MOLECULE
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.model.rough_base import BASE_MOLECULE
+from flexchain_tools.running.liggghts import run_liggghts
 
 MID_POUR_TIME = 0.12   # s: the first beads reach the base after about 0.1 s, the last by 0.25 s
 # (steps, the largest difference of a position in m, of a force or torque relative to the largest)

@@ -9,11 +9,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from flexchain_tools import heap, replicas
-from flexchain_tools.checkout import REPO_ROOT
+from flexchain_tools.running import heap
+
 from flexchain_tools.cli import main
-from flexchain_tools.provenance import MIXED, code_version
-from flexchain_tools.sweep import of_other_versions
+from flexchain_tools.core.checkout import REPO_ROOT
+from flexchain_tools.running.provenance import MIXED, code_version
+from flexchain_tools.studies import replicas
+from flexchain_tools.studies.sweep import of_other_versions
 from study_fakes import FakeHeaps
 
 OTHER = {"commit": "0" * 40, "clean": True, "fingerprint": "0123456789abcdef"}
@@ -55,14 +57,14 @@ def test_the_fingerprint_is_the_code_that_makes_a_heap(checkout, tmp_path):
     assert after_docs["fingerprint"] == first["fingerprint"] and after_docs["clean"]
     assert after_docs["commit"] != first["commit"]
     # a command that makes no heap: the tree is unclean, the fingerprint the same
-    bench = checkout / "scripts" / "flexchain_tools" / "bench.py"
+    bench = checkout / "scripts" / "flexchain_tools" / "benchmark" / "bench.py"
     bench.write_text(bench.read_text() + "\n# edited\n")
     edited = code_version(checkout)
     assert edited["fingerprint"] == first["fingerprint"] and edited["clean"] is False
     git(checkout, "checkout", "--", ".")
     # a deck, a style, a module the heap imports, a new style file: another fingerprint
     for path in ("inputs/in.heap_pour", "src_plugin/bond_chain_link.cpp",
-                 "scripts/flexchain_tools/repose.py"):
+                 "scripts/flexchain_tools/measure/repose.py"):
         target = checkout / path
         target.write_text(target.read_text() + "\n")
         changed = code_version(checkout)

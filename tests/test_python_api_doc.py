@@ -3,10 +3,10 @@ import contextlib
 import io
 import re
 
-from flexchain_tools.heap_case import make_case
-from flexchain_tools.liggghts import REPO_ROOT
-from flexchain_tools.replicas import replica_dir
-from flexchain_tools.sweep import case_dir, run_sweep, write_results
+from flexchain_tools.model.heap_case import make_case
+from flexchain_tools.running.liggghts import REPO_ROOT
+from flexchain_tools.studies.replicas import replica_dir
+from flexchain_tools.studies.sweep import case_dir, run_sweep, write_results
 
 DOC = REPO_ROOT / "docs" / "python-api.md"
 

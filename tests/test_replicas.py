@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from flexchain_tools import replicas
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap_case import make_case
-from flexchain_tools.replicas import NO_UNCERTAINTY, aggregate, run_replicas
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.heap_case import make_case
+from flexchain_tools.studies import replicas
+from flexchain_tools.studies.replicas import NO_UNCERTAINTY, aggregate, run_replicas
 from study_fakes import FakeHeaps
 
 

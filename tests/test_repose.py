@@ -7,9 +7,10 @@ import pandas as pd
 import pytest
 
 from flexchain_tools.cli import main
-from flexchain_tools.dump import DumpError, dump_steps, read_snapshot
-from flexchain_tools.repose import (COLUMN, EDGE, LAYER, PARTIAL, PILE, HeapCriteria,
-                                    ShapeFeatures, classify_regime, measure_heap, surface_profile)
+from flexchain_tools.measure.dump import DumpError, dump_steps, read_snapshot
+from flexchain_tools.measure.repose import (COLUMN, EDGE, LAYER, PARTIAL, PILE, HeapCriteria,
+                                            ShapeFeatures, classify_regime, measure_heap,
+                                            surface_profile)
 from repose_reference import (DIAMETER, cone, cut_at_edge, cylinder_fill, dump_text, frustum,
                               with_toe_layer)
 

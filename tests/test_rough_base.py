@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from flexchain_tools.chain_builder import bead_volume
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap_case import (BASE_MARGIN, BULK_PACKING, FLATTEST_CONE_DEG,
-                                       PourGeometry, cone_radius, hopper_radius, make_case)
-from flexchain_tools.rough_base import DEFAULT_COVERAGE, rough_base
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.chain_builder import bead_volume
+from flexchain_tools.model.heap_case import (BASE_MARGIN, BULK_PACKING, FLATTEST_CONE_DEG,
+                                             PourGeometry, cone_radius, hopper_radius, make_case)
+from flexchain_tools.model.rough_base import DEFAULT_COVERAGE, rough_base
 
 D = 0.002
 

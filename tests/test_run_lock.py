@@ -8,13 +8,13 @@ import sys
 import pytest
 
 from flexchain_tools.cli import main
-from flexchain_tools.errors import UserError
-from flexchain_tools.run_lock import RunLock
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.running.run_lock import RunLock
 
 HOLD = """
 import sys, time
 sys.path.insert(0, sys.argv[2])
-from flexchain_tools.run_lock import RunLock
+from flexchain_tools.running.run_lock import RunLock
 with RunLock(sys.argv[1]):
     print("held", flush=True)
     time.sleep(120)

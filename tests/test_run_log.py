@@ -3,9 +3,10 @@ import sys
 
 import pytest
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.run_log import (SECTIONS, LammpsError, LiggghtsError, RunError, failure,
-                                     last_run_timing, run_checked, run_loops, thermo_tables)
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.running.run_log import (SECTIONS, LammpsError, LiggghtsError, RunError,
+                                             failure, last_run_timing, run_checked, run_loops,
+                                             thermo_tables)
 
 # The end of a real LIGGGHTS 3.8.0 screen output (tests/decks/in.stock_settle, `-var steps 100`,
 # after a first run of 50 steps added here): no Bond line (no molecules) and no Modfy line, which

@@ -3,8 +3,8 @@ synthetic series with a known answer."""
 import numpy as np
 import pytest
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.size_series import fit_saturation, has_saturated
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.studies.size_series import fit_saturation, has_saturated
 
 SIZES = np.array([2400, 4800, 9600, 19200, 38400])
 

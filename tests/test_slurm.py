@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 PROGRAMS = ("mungekey", "munged", "slurmctld", "slurmd", "sbatch", "scontrol", "sinfo")
 JOB_TIMEOUT = 900      # s: the quick preset takes about a minute on 2 ranks
@@ -240,8 +240,8 @@ def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
 def test_an_array_task_gets_the_heap_options_of_its_case(protocol, overrides):
     from flexchain_tools.cli import build_parser
     from flexchain_tools.commands.heap import case_from_args
-    from flexchain_tools.heap_case import make_case
-    from flexchain_tools.slurm_array import heap_options
+    from flexchain_tools.model.heap_case import make_case
+    from flexchain_tools.running.slurm_array import heap_options
     mu = overrides.pop("mu", 0.3)
     case = make_case(protocol, 12, mu, "quick", **overrides)
     args = build_parser().parse_args(["heap", *heap_options(case)])
@@ -271,7 +271,7 @@ def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_aga
         slurm, tmp_path, monkeypatch, capsys):
     """The job array's bookkeeping with a stand-in for heap.sbatch (study_fakes.FakeHeaps writes
     each task's summary.json): pending, collected, a failed task reported, then resubmitted."""
-    from flexchain_tools import slurm_array
+    from flexchain_tools.running import slurm_array
     from flexchain_tools.cli import main
     fake = tmp_path / "fake_heap.py"
     fake.write_text(FAKE_HEAP.format(scripts=str(REPO_ROOT / "scripts"),

@@ -7,10 +7,12 @@ import re
 import pandas as pd
 import pytest
 
-from flexchain_tools import layout, replicas
+from flexchain_tools.running import layout
+
 from flexchain_tools.cli import main
 from flexchain_tools.commands import heaps_per_hour
-from flexchain_tools.deck_runner import Progress
+from flexchain_tools.running.deck_runner import Progress
+from flexchain_tools.studies import replicas
 from study_fakes import TimedHeaps
 
 

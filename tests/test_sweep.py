@@ -11,10 +11,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flexchain_tools import replicas
 from flexchain_tools.cli import main
-from flexchain_tools.heap_case import make_case
-from flexchain_tools.sweep import case_dir
+from flexchain_tools.model.heap_case import make_case
+from flexchain_tools.studies import replicas
+from flexchain_tools.studies.sweep import case_dir
 from study_fakes import FakeHeaps
 
 ANGLES = {1: 25.0, 12: 41.0}

@@ -6,9 +6,9 @@ import shutil
 import pandas as pd
 import pytest
 
-from flexchain_tools import replicas
 from flexchain_tools.cli import main
-from flexchain_tools.transition import critical_aspect_ratios
+from flexchain_tools.studies import replicas
+from flexchain_tools.studies.transition import critical_aspect_ratios
 from study_fakes import FakeHeaps
 
 # The fake transition: a replica is a pile above an aspect ratio that depends on M and on its

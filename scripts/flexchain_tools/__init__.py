@@ -8,15 +8,23 @@ The public API (docs/python-api.md), importable as `from flexchain_tools import 
   snapshot_statistics, analyse     chain-aware statistics of a snapshot, or of a whole run folder
   RunFolder, load_summary          a heap run folder; its summary.json
   load_results                     a sweep's results.csv
-The names are loaded on first use, so that `python -m flexchain_tools.peak_memory` stays small.
+The names are loaded on first use, so that `python -m flexchain_tools.benchmark.peak_memory`
+stays small.
+
+The modules live in sub-packages, one per layer, each importing only the layers below it
+(LAYERS, lowest first; tests/test_layers.py checks it): core, model, measure, running,
+benchmark, studies, then commands, with cli (the command line) on top. docs/architecture.md
+shows the layers and the flow of one heap through them.
 """
 import importlib
 
+LAYERS = ("core", "model", "measure", "running", "benchmark", "studies", "commands")
+
 _API = {
-    "read_snapshot": "dump", "read_snapshots": "dump", "read_links": "dump",
-    "link_table": "chain_statistics", "snapshot_statistics": "chain_statistics",
-    "measure_heap": "repose", "analyse": "analysis_report",
-    "RunFolder": "run_folder", "load_summary": "run_folder", "load_results": "run_folder",
+    "read_snapshot": "measure.dump", "read_snapshots": "measure.dump", "read_links": "measure.dump",
+    "link_table": "measure.chain_statistics", "snapshot_statistics": "measure.chain_statistics",
+    "measure_heap": "measure.repose", "analyse": "measure.analysis_report",
+    "RunFolder": "measure.run_folder", "load_summary": "measure.run_folder", "load_results": "measure.run_folder",
 }
 __all__ = sorted(_API)
 

@@ -3,8 +3,8 @@ import argparse
 import importlib
 import sys
 
-from flexchain_tools.checkout import require_checkout
-from flexchain_tools.errors import Pending, UserError
+from flexchain_tools.core.checkout import require_checkout
+from flexchain_tools.core.errors import Pending, UserError
 
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
 COMMAND_MODULES = ["heap", "sweep", "calibrate", "transition", "heaps_per_hour",

@@ -2,9 +2,9 @@
 import argparse
 from pathlib import Path
 
-from flexchain_tools.analysis_report import analyse, write_analysis
-from flexchain_tools.chain_statistics import STOP_TOLERANCE_DEG
-from flexchain_tools.errors import UserError
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.analysis_report import analyse, write_analysis
+from flexchain_tools.measure.chain_statistics import STOP_TOLERANCE_DEG
 
 DESCRIPTION = """\
 Statistics of every dumped snapshot of a heap run folder (dump/heap.<step>.dump with

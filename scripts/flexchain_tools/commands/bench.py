@@ -4,10 +4,10 @@ import sys
 import time
 from pathlib import Path
 
-from flexchain_tools.bench import CASE_PACKING, CASES, Bench, BenchOptions, format_report
-from flexchain_tools.bench_packing import PackingRequest, packing
-from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.benchmark.bench import CASE_PACKING, CASES, Bench, BenchOptions, format_report
+from flexchain_tools.benchmark.bench_packing import PackingRequest, packing
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 
 def register(subparsers):

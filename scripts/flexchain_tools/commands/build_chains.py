@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from flexchain_tools.chain_builder import (Box, Cylinder, build_chains, chains_for_fill_height,
-                                           write_data_file)
-from flexchain_tools.errors import UserError
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.chain_builder import (Box, Cylinder, build_chains,
+                                                 chains_for_fill_height, write_data_file)
 
 DESCRIPTION = """\
 Write a LIGGGHTS data file (read_data) of random, self-avoiding chains of M beads for

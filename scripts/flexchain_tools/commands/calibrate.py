@@ -2,16 +2,15 @@
 import json
 import math
 
-from flexchain_tools.atomic import write_text_atomic
-from flexchain_tools.calibrate import MAX_EVALUATIONS, MU_RANGE, Estimate, calibrate, \
+from flexchain_tools.core.atomic import write_text_atomic
+from flexchain_tools.studies.calibrate import MAX_EVALUATIONS, MU_RANGE, Estimate, calibrate, \
     plot_calibration, round_mu
 from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
-                                            study_runner)
-from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT
-from flexchain_tools.study import record_command
-from flexchain_tools.sweep import run_sweep, write_results
+from flexchain_tools.commands.sweep import add_sweep_options, grid_cases, study_layout, study_runner
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.running.liggghts import REPO_ROOT
+from flexchain_tools.studies.study import record_command
+from flexchain_tools.studies.sweep import run_sweep, write_results
 
 DESCRIPTION = """\
 Calibrate mu = mu_s = mu_r by the procedure of the model's source (section 5): find the friction

@@ -2,15 +2,15 @@
 import json
 from pathlib import Path
 
-from flexchain_tools.checkout import INPUTS
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap import create_run_folder, run_heap
-from flexchain_tools.heap_case import BASES, DEFAULT_PROTOCOL, PROTOCOLS, case_name, make_case
-from flexchain_tools.presets import PRESETS
-from flexchain_tools.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
-from flexchain_tools.replicas import run_replicas
-from flexchain_tools.run_lock import RunLock
-from flexchain_tools.repose import PILE
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.repose import PILE
+from flexchain_tools.model.heap_case import BASES, DEFAULT_PROTOCOL, PROTOCOLS, case_name, make_case
+from flexchain_tools.model.presets import PRESETS
+from flexchain_tools.running.heap import create_run_folder, run_heap
+from flexchain_tools.running.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
+from flexchain_tools.running.run_lock import RunLock
+from flexchain_tools.studies.replicas import run_replicas
 
 # The options of a case that a sweep takes as lists (its grid is their product), with the
 # HeapCase override each one sets.

@@ -2,13 +2,13 @@
 once x ranks each) makes the most heaps per hour, and store it for the studies."""
 from pathlib import Path
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap import run_heap
-from flexchain_tools.heap_case import DEFAULT_PROTOCOL, make_case
-from flexchain_tools.layout import (candidate_layouts, layout_path, measure_layouts,
-                                    store_layout, usable_cores)
-from flexchain_tools.liggghts import REPO_ROOT
-from flexchain_tools.presets import PRESETS
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.heap_case import DEFAULT_PROTOCOL, make_case
+from flexchain_tools.model.presets import PRESETS
+from flexchain_tools.running.heap import run_heap
+from flexchain_tools.running.layout import (candidate_layouts, layout_path, measure_layouts,
+                                            store_layout, usable_cores)
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 
 def register(subparsers):

@@ -3,9 +3,9 @@ import argparse
 import json
 from pathlib import Path
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.repose import HeapCriteria
-from flexchain_tools.repose_report import analyse_dump
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.repose import HeapCriteria
+from flexchain_tools.measure.repose_report import analyse_dump
 
 DESCRIPTION = """\
 Measure the heap in one snapshot of a LIGGGHTS text dump (dump custom with at least id x y z;

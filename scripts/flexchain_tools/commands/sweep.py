@@ -6,17 +6,17 @@ from pathlib import Path
 
 from flexchain_tools.commands.heap import (GRID_OPTIONS, add_case_options, case_from_args,
                                            check_replicas, print_how_to_run)
-from flexchain_tools.errors import UserError
-from flexchain_tools.heap import create_run_folder
-from flexchain_tools.heap_case import case_name
-from flexchain_tools.heap_runners import LocalRunner
-from flexchain_tools.layout import Layout, choose_layout
-from flexchain_tools.liggghts import REPO_ROOT
-from flexchain_tools.replicas import replica_dir
-from flexchain_tools.run_lock import RunLock
-from flexchain_tools.slurm_array import SlurmRunner, require_sbatch
-from flexchain_tools.study import record_command
-from flexchain_tools.sweep import case_dir, run_sweep, write_results
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.heap_case import case_name
+from flexchain_tools.running.heap import create_run_folder
+from flexchain_tools.running.heap_runners import LocalRunner
+from flexchain_tools.running.layout import Layout, choose_layout
+from flexchain_tools.running.liggghts import REPO_ROOT
+from flexchain_tools.running.run_lock import RunLock
+from flexchain_tools.running.slurm_array import SlurmRunner, require_sbatch
+from flexchain_tools.studies.replicas import replica_dir
+from flexchain_tools.studies.study import record_command
+from flexchain_tools.studies.sweep import case_dir, run_sweep, write_results
 
 
 def add_sweep_options(parser, default_out, replicas=3, least=1, lists=GRID_OPTIONS, without=()):

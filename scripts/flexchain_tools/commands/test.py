@@ -2,7 +2,7 @@
 import subprocess
 import sys
 
-from flexchain_tools.liggghts import REPO_ROOT
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 
 def register(subparsers):

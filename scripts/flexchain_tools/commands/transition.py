@@ -2,12 +2,11 @@
 import argparse
 
 from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
-                                            study_runner)
-from flexchain_tools.errors import UserError
-from flexchain_tools.study import record_command
-from flexchain_tools.sweep import run_sweep, write_results
-from flexchain_tools.transition import write_transition
+from flexchain_tools.commands.sweep import add_sweep_options, grid_cases, study_layout, study_runner
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.studies.study import record_command
+from flexchain_tools.studies.sweep import run_sweep, write_results
+from flexchain_tools.studies.transition import write_transition
 
 DESCRIPTION = """\
 Run the lift at every --chain-length x --aspect-ratio (the settled column's H/D) with

@@ -1,9 +1,9 @@
 """`flexchain validation-plots`: redraw every study's plots from its committed raw results."""
 from pathlib import Path
 
-from flexchain_tools.errors import UserError
-from flexchain_tools.liggghts import REPO_ROOT
-from flexchain_tools.validation_plots import redraw
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.running.liggghts import REPO_ROOT
+from flexchain_tools.studies.validation_plots import redraw
 
 
 def register(subparsers):

@@ -17,7 +17,7 @@ def register(subparsers):
 
 
 def run(args, extra):
-    from flexchain_tools.paraview import write_run_paraview   # vtk only when it is needed
+    from flexchain_tools.measure.paraview import write_run_paraview   # vtk only when it is needed
     pvd = write_run_paraview(args.run_dir, args.out)
     print(f"wrote {pvd} (open it in ParaView)")
     return 0

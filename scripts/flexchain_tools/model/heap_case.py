@@ -1,0 +1,260 @@
+"""A heap case: protocol, chain length, friction, preset and seed, and the container sizes that
+follow from it (the lift's tube, the pour's hopper)."""
+import json
+import math
+from dataclasses import asdict, dataclass, replace
+from typing import Optional
+
+import numpy as np
+
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.chain_builder import bead_volume
+from flexchain_tools.model.presets import PRESETS, Preset, bead_diameter, with_stiffness
+
+PROTOCOLS = ("lift", "pour")
+# The pour's base: a disk with a rough layer of fixed beads on it (rough_base.py), or the bare
+# disk (flat), which has only wall friction: free beads roll off it (docs/heaps.md, "Base").
+BASES = ("rough", "flat")
+# The pour forms a free cone of free beads and of chains of 4 and 12 beads (chains of 24 leave
+# its funnel as a plug that stands as a dome, docs/heaps.md). A lifted column of chains of 12
+# beads slumps up to H/D 4 and topples to one side at H/D 8 (sector spread 18-20 deg), see
+# docs/validation.md.
+DEFAULT_PROTOCOL = "pour"
+
+# The packing fraction N V_bead / (pi R^2 H) of a column settled in the lift's tube of radius R,
+# phi = bulk - wall * d0 / R, by chain length: (M, bulk, wall). Fitted through two settled
+# columns per M, in tubes 7.0 and 15.0 bead diameters wide (docs/heaps.md, "Aspect ratio"); the
+# tube radius for an aspect ratio follows from it, and every run reports the H/D it reached.
+SETTLED_PACKING = ((1, 0.581, 0.166), (12, 0.503, 0.263), (24, 0.505, 0.366))
+
+# The narrowest tube, in bead diameters: a column fewer beads across has the packing of its wall,
+# not of the material, and a chain needs about 4 d to turn back inside it (its tightest U-turn is
+# half its smallest loop, 5.85 mm between centres, plus a bead).
+MIN_TUBE_DIAMETERS = 5.0
+
+
+def settled_packing(chain_length: int, radius: float) -> float:
+    """The packing fraction of a settled column of chains of `chain_length` in a tube of
+    `radius` (m): SETTLED_PACKING, linear in M between its chain lengths."""
+    lengths, bulk, wall = zip(*SETTLED_PACKING)
+    return float(np.interp(chain_length, lengths, bulk)
+                 - np.interp(chain_length, lengths, wall) * bead_diameter() / radius)
+
+
+def tube_radius(n_beads: int, aspect_ratio: float, packing: float) -> float:
+    """The radius R (m) of the tube in which n_beads beads settle at volume fraction `packing`
+    into a column of aspect ratio H/D = aspect_ratio: N V_bead / packing = pi R^2 H, H = 2 R H/D."""
+    volume = n_beads * bead_volume(bead_diameter())
+    return (volume / (2 * math.pi * packing * aspect_ratio)) ** (1 / 3)
+
+
+
+@dataclass(frozen=True)
+class HeapCase:
+    protocol: str
+    chain_length: int
+    mu: float
+    preset: Preset
+    seed: int = 1
+    aspect_ratio: Optional[float] = None   # lift: the settled column's H/D; pour: None
+    base: Optional[str] = None             # pour: one of BASES; lift: None (its floor plate)
+
+    def validate(self):
+        if self.protocol not in PROTOCOLS:
+            raise UserError(f"--protocol must be one of {', '.join(PROTOCOLS)}, "
+                            f"got {self.protocol!r}")
+        if not (isinstance(self.chain_length, int) and self.chain_length >= 1):
+            raise UserError(f"--chain-length M must be an integer >= 1, got {self.chain_length}")
+        if not 0 <= self.mu <= 10:
+            raise UserError(f"--mu must lie in [0, 10], got {self.mu}")
+        if not (isinstance(self.preset.n_beads, int) and self.preset.n_beads >= 1):
+            raise UserError(f"--beads must be an integer >= 1, got {self.preset.n_beads}")
+        if self.preset.n_beads < self.chain_length:
+            raise UserError(f"the case has {self.preset.n_beads} beads, fewer than one chain of "
+                            f"{self.chain_length}")
+        if self.preset.n_beads % self.chain_length:
+            below = self.preset.n_beads - self.preset.n_beads % self.chain_length
+            raise UserError(f"--beads {self.preset.n_beads} is not a whole number of chains of "
+                            f"M = {self.chain_length}: use {below} or {below + self.chain_length}")
+        if not 0 < self.preset.lift_speed <= 10:
+            raise UserError(f"--lift-speed must lie in (0, 10] m/s, got {self.preset.lift_speed}")
+        if self.protocol == "pour":
+            if self.aspect_ratio is not None:
+                raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
+                                "the pour has none")
+            if self.base not in BASES:
+                raise UserError(f"--base must be one of {', '.join(BASES)}, got {self.base!r}")
+            return
+        if self.base is not None:
+            raise UserError("--base sets the pour's base; the lift settles on its own floor "
+                            "plate")
+        if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
+            raise UserError(f"--aspect-ratio H/D must be a positive number, got "
+                            f"{self.aspect_ratio}")
+        radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * bead_diameter() / 2
+        if radius < narrowest:
+            largest = (self.n_beads * bead_volume(bead_diameter())
+                       / (2 * math.pi * settled_packing(self.chain_length, narrowest)
+                          * narrowest**3))
+            raise UserError(
+                f"--aspect-ratio {self.aspect_ratio:g} with {self.n_beads} beads of M = "
+                f"{self.chain_length} needs a tube {2e3 * radius:.2f} mm wide, narrower than "
+                f"{MIN_TUBE_DIAMETERS:g} bead diameters ({2e3 * narrowest:g} mm): the packing "
+                f"would be the wall's and chains could not turn back in it; for these beads "
+                f"H/D must be at most {largest:.3g} (or use more --beads)")
+
+    @property
+    def n_chains(self) -> int:
+        return self.preset.n_beads // self.chain_length
+
+    @property
+    def n_beads(self) -> int:
+        return self.preset.n_beads
+
+
+def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
+              kn=None, aspect_ratio=None, base=None) -> HeapCase:
+    """The case of a preset with the given overrides (None: the preset's); for the lift, the
+    aspect ratio defaults to the preset's for this chain length, for the pour the base to
+    rough. Validated."""
+    if protocol == "pour" and lift_speed is not None:
+        raise UserError("--lift-speed sets the speed of the lift's tube; the pour has no lift")
+    case = _case_of(protocol, chain_length, mu, preset, seed, beads, lift_speed, kn,
+                    aspect_ratio, base)
+    case.validate()
+    return case
+
+
+def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
+             kn=None, aspect_ratio=None, base=None) -> HeapCase:
+    p = PRESETS[preset]
+    if kn is not None:
+        p = with_stiffness(p, kn)
+    p = replace(p, n_beads=p.beads(chain_length) if beads is None else beads)
+    if lift_speed is not None:
+        p = replace(p, lift_speed=lift_speed)
+    if aspect_ratio is None and protocol == "lift":
+        aspect_ratio = p.aspect_ratio(chain_length)
+    if base is None and protocol == "pour":
+        base = BASES[0]
+    return HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base)
+
+
+# How a case's folder name writes a value that differs from its preset's case, by field (of
+# HeapCase or its Preset), in the order the name lists them; other fields as <field><value>.
+NAME_PARTS = {"n_beads": "N{}", "lift_speed": "v{}", "aspect_ratio": "ar{}", "kn": "kn{}",
+              "base": "{}", "seed": "seed{}"}
+
+
+def case_fields(case: HeapCase) -> dict:
+    """The values that make a case, by field: those of HeapCase and of its Preset (the preset's
+    name aside; the time step follows from kn)."""
+    fields = {name: getattr(case, name) for name in HeapCase.__dataclass_fields__
+              if name != "preset"}
+    fields.update((name, getattr(case.preset, name)) for name in Preset.__dataclass_fields__
+                  if name != "name")
+    return fields
+
+
+def case_name(case: HeapCase, replicas: int = 1) -> str:
+    """The folder name of a case: protocol, M, mu, preset, then each value of the case that
+    differs from the preset's own case (make_case(protocol, M, mu, preset)), as NAME_PARTS
+    writes it, and the number of replicas unless it is 1. Two cases that differ in any value
+    get different names; the preset's own case has none of these parts."""
+    own = case_fields(_case_of(case.protocol, case.chain_length, case.mu, case.preset.name))
+    fields = case_fields(case)
+    name = f"{case.protocol}-M{case.chain_length}-mu{_text(case.mu)}-{case.preset.name}"
+    for field in [*NAME_PARTS, *(f for f in fields if f not in NAME_PARTS)]:
+        if fields[field] != own[field]:
+            name += "-" + NAME_PARTS.get(field, field + "{}").format(_text(fields[field]))
+    if replicas != 1:
+        name += f"-x{replicas}"
+    return name
+
+
+def _text(value) -> str:
+    """A value for a folder name: a number as short as %g if that is the number (else its
+    full digits); a table of pairs joined by '_'."""
+    if isinstance(value, tuple):
+        return "_".join(_text(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:g}" if float(f"{value:g}") == value else repr(value)
+    return str(value)
+
+
+def container_radius(case: HeapCase) -> float:
+    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius), where the chains
+    are built."""
+    if case.protocol == "pour":
+        return hopper_radius(case.n_beads)
+    return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
+
+
+def hopper_radius(n_beads: int) -> float:
+    """The pour's hopper radius R (m), 20 mm for 4,800 beads and growing as the heap's size,
+    N^(1/3)."""
+    return 0.02 * (n_beads / 4800) ** (1 / 3)
+
+
+# The material of a heap settles to a bulk volume fraction of about 0.5 (settled columns: 0.40
+# to 0.56, SETTLED_PACKING); the pour's geometry is sized for the bulk volume N V_bead / 0.5.
+BULK_PACKING = 0.5
+# The pour's base holds a free cone as flat as FLATTEST_CONE_DEG with room to spare: its radius
+# is BASE_MARGIN times that cone's base radius (docs/heaps.md, "The pour").
+FLATTEST_CONE_DEG = 15.0
+BASE_MARGIN = 1.2
+# The funnel's orifice clears a cone as steep as STEEPEST_CONE_DEG (steeper than any heap here)
+# by FUNNEL_CLEARANCE bead diameters.
+STEEPEST_CONE_DEG = 60.0
+FUNNEL_CLEARANCE = 4
+FUNNEL_SLOPE_DEG = 60.0
+# An orifice of 0.4 R (R = 9 mm) jammed chains of 12 beads.
+ORIFICE_FRACTION = 0.75
+
+
+def cone_radius(volume: float, angle_deg: float) -> float:
+    """The base radius (m) of a cone of `volume` (m^3) whose flank rises at `angle_deg`."""
+    return (3 * volume / (math.pi * math.tan(math.radians(angle_deg)))) ** (1 / 3)
+
+
+@dataclass(frozen=True)
+class PourGeometry:
+    """The pour's walls (m): a hopper tube of `hopper_radius` above a funnel from
+    `funnel_top` down to its orifice at `funnel_bottom`, and a base of `base_radius` at z = 0."""
+    hopper_radius: float
+    orifice_radius: float
+    funnel_bottom: float
+    funnel_top: float
+    base_radius: float
+
+    @classmethod
+    def of(cls, case: HeapCase) -> "PourGeometry":
+        d0 = bead_diameter()
+        bulk = case.n_beads * bead_volume(d0) / BULK_PACKING
+        radius = hopper_radius(case.n_beads)
+        orifice = ORIFICE_FRACTION * radius
+        steepest = cone_radius(bulk, STEEPEST_CONE_DEG) * math.tan(math.radians(STEEPEST_CONE_DEG))
+        # the heap stands on the rough base's layer of beads, one diameter high
+        bottom = steepest + FUNNEL_CLEARANCE * d0 + (d0 if case.base == "rough" else 0.0)
+        top = bottom + (radius - orifice) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
+        base = max(2 * radius, BASE_MARGIN * cone_radius(bulk, FLATTEST_CONE_DEG))
+        return cls(radius, orifice, bottom, top, base)
+
+
+def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:
+    """The tube radius (m) in which n_beads beads of chains of `chain_length` settle into a
+    column of `aspect_ratio` H/D. The packing depends a little on the radius (settled_packing):
+    a fixed-point iteration, which contracts by about 0.1 per step."""
+    radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, math.inf))
+    for _ in range(20):
+        radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, radius))
+    return radius
+
+
+
+def case_record(case: HeapCase) -> dict:
+    """The case as JSON stores it (tuples become lists), to compare with a stored one; the
+    preset's time step (which follows from its kn) is listed with it."""
+    record = json.loads(json.dumps(asdict(case)))
+    record["preset"]["dt"] = case.preset.dt
+    return record

@@ -1,0 +1,143 @@
+"""Running a heap deck under mpirun: progress from its screen output, the restarts a run can
+resume from, and the check that a restart is readable."""
+import contextvars
+import math
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.model.heap_case import HeapCase
+from flexchain_tools.running.liggghts import liggghts_command
+from flexchain_tools.running.run_log import failure
+
+RESTART_CHECK_TIMEOUT = 120.0   # s for serial LIGGGHTS to read a restart (it takes about 1 s)
+# The run that the progress lines of this thread are about, when several run at once
+# (heap_runners.LocalRunner sets it); empty for a single run.
+RUN_LABEL = contextvars.ContextVar("run_label", default="")
+
+
+class Progress:
+    """Reads LIGGGHTS's screen output and prints the share of steps done and an ETA.
+
+    Phases end as soon as the material is at rest, so the total is the largest possible number
+    of steps and the ETA an upper bound."""
+
+    def __init__(self, max_steps, stream=sys.stderr, every=5.0, label=""):
+        self.max_steps = max(1, int(max_steps))
+        self.prefix = f"flexchain heap {label}" if label else "flexchain heap"
+        self.stream = stream
+        self.every = every
+        self.start = time.monotonic()
+        self.first_step = None
+        self.last_step = None
+        self.offset = 0          # steps before the deck last reset its step counter
+        self.last_print = -math.inf
+        self.phase = "setup"
+
+    def feed(self, line):
+        message = re.match(r"flexchain: (\w+)", line)
+        if message:
+            self.phase = message.group(1)
+            return
+        fields = line.split()
+        if len(fields) >= 5 and fields[0].isdigit() and fields[1].isdigit():
+            self.report(int(fields[0]))
+
+    def report(self, step):
+        # The lift deck restarts the step count at 0 when the experiment starts, after the settle.
+        if self.last_step is not None and step < self.last_step:
+            self.offset += self.last_step
+        self.last_step = step
+        step += self.offset
+        if self.first_step is None:
+            self.first_step = step
+        now = time.monotonic()
+        if now - self.last_print < self.every:
+            return
+        self.last_print = now
+        done = step - self.first_step
+        eta = "?"
+        if done > 0:
+            eta = _duration((now - self.start) / done * max(0, self.max_steps - step))
+        share = 100.0 * min(1.0, step / self.max_steps)
+        print(f"{self.prefix}: {share:5.1f}% of at most {self.max_steps} steps "
+              f"(step {step}, {self.phase}), ETA <= {eta}", file=self.stream, flush=True)
+
+
+def _duration(seconds):
+    seconds = int(round(seconds))
+    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+def resume_points(run_dir: Path, protocol: str) -> list:
+    """Where a resumed run may start, best first: (start_phase, restart file) pairs.
+
+    Each phase writes two alternating periodic restarts, so that one survives an interruption
+    during a write; a phase boundary writes its own restart. The lift restarts from its start."""
+    restart = run_dir / "restart"
+
+    def newest_first(names):
+        files = [restart / name for name in names if (restart / name).is_file()]
+        return sorted(files, key=lambda f: f.stat().st_mtime, reverse=True)
+
+    if protocol == "pour":
+        return [(1, f) for f in newest_first(["pour.a.restart", "pour.b.restart"])]
+    points = [(3, f) for f in newest_first(["rest.a.restart", "rest.b.restart",
+                                            "lifted.restart"])]
+    points += [(2, f) for f in newest_first(["settled.restart"])]
+    # A restart of the relaxation (1b) resumes the settle from 1a, which finds it at rest.
+    points += [(1, f) for f in newest_first(["relax.a.restart", "relax.b.restart",
+                                            "settle.a.restart", "settle.b.restart"])]
+    return points
+
+
+def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_name: str,
+             max_steps: int):
+    """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
+    deck = INPUTS / f"in.heap_{case.protocol}"
+    command = liggghts_command(deck, nprocs, variables, log_file=log_name)
+    progress = Progress(max_steps, label=RUN_LABEL.get())
+    output = []
+    with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",
+                          bufsize=1) as process:
+        for line in process.stdout:
+            output.append(line)
+            progress.feed(line)
+    text = "".join(output)
+    if process.returncode == 0 and "flexchain: finished" in text:
+        return True, text
+    return False, (failure(text, process.returncode, "LIGGGHTS")
+                   or "LIGGGHTS ended without printing 'flexchain: finished'")
+
+
+def liggghts_version(log_text: str) -> str:
+    match = re.search(r"^LIGGGHTS \(Version (.*?)\)", log_text, re.MULTILINE)
+    return match.group(1) if match else "unknown"
+
+
+def next_log_name(run_dir: Path) -> str:
+    k = 1
+    while (run_dir / f"log.resume{k}.liggghts").exists():
+        k += 1
+    return f"log.resume{k}.liggghts"
+
+
+
+def readable_restart(run_dir: Path, restart: Path) -> bool:
+    """Whether serial LIGGGHTS reads `restart` (inputs/check_restart.in). The decks write every
+    restart under a temporary name first, so a damaged one was damaged afterwards; LIGGGHTS may
+    stop, crash or hang on it, hence the timeout (reading one takes about a second)."""
+    command = liggghts_command(INPUTS / "check_restart.in", 1,
+                               {"restart_in": restart.relative_to(run_dir)}, log_file="none")
+    try:
+        result = subprocess.run(command, cwd=run_dir, capture_output=True, encoding="utf-8",
+                                errors="replace", stdin=subprocess.DEVNULL,
+                                timeout=RESTART_CHECK_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        return False
+    return result.returncode == 0 and "flexchain: restart readable" in result.stdout
+

@@ -1,0 +1,209 @@
+"""The heap workflow: build chains, write the walls, run a heap deck under mpirun, measure.
+
+A run folder holds everything of one case:
+  case.json            the case, the deck variables and the code version that prepared it
+                       (provenance.py), written before the run
+  chains.data, *.stl   the built chains and the wall meshes
+  log.liggghts         LIGGGHTS's log; a resumed run writes log.resume<k>.liggghts
+  dump/ vtk/ links/ restart/, final.dump, final.restart   what the deck writes
+  profile.csv, heap.png  the angle-of-repose measurement
+  chains.pvd, vtp/     the chains for ParaView (paraview.py)
+  summary.json         written last and atomically: its presence means the case is complete;
+                       its `code` is the version that made the heap
+  run.lock             held while a run writes the folder: one run at a time (run_lock.py)
+"""
+import json
+import math
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Optional
+
+from flexchain_tools.core.atomic import write_text_atomic
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.repose_report import analyse_dump
+from flexchain_tools.model.chain_builder import bead_volume
+from flexchain_tools.model.heap_case import HeapCase, PourGeometry, case_record
+from flexchain_tools.model.presets import bead_diameter
+from flexchain_tools.running.deck_runner import (liggghts_version, next_log_name, readable_restart,
+                                                 resume_points, run_deck)
+from flexchain_tools.running.heap_prepare import prepare
+from flexchain_tools.running.provenance import code_version, combined, describe, same_version
+from flexchain_tools.running.run_lock import LOCK_NAME, RunLock
+from flexchain_tools.running.run_log import run_loops
+
+
+SETTLED_LINE = re.compile(r"^flexchain: settled column height (\S+) m, aspect ratio H/D (\S+)",
+                          re.MULTILINE)
+
+
+def settled_column(run_dir: Path) -> Optional[dict]:
+    """The settled column that the lift deck printed (the newest log that has it), with its
+    packing fraction; None if no log has it (the pour, or a run that never finished a settle)."""
+    logs = sorted(run_dir.glob("log.*liggghts"), key=lambda f: f.stat().st_mtime, reverse=True)
+    for log in logs:
+        found = SETTLED_LINE.findall(log.read_text(errors="replace"))
+        if found:
+            height, aspect_ratio = map(float, found[-1])
+            return {"settled_height_m": height, "settled_aspect_ratio": aspect_ratio}
+    return None
+
+
+def _exists(out_dir) -> UserError:
+    return UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
+                     "or --resume to continue it")
+
+
+def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
+    """Make `out_dir` with the built chains, the meshes, case.json and deck.vars (the deck's
+    -var options, for running the deck by hand or from a batch script). With force, whatever
+    `out_dir` held goes, but for the lock of the run that replaces it (run_lock.py)."""
+    case.validate()
+    held = [p for p in out_dir.iterdir() if p.name != LOCK_NAME] if out_dir.exists() else []
+    if held:
+        if not force:
+            raise _exists(out_dir)
+        for path in held:
+            if path.is_dir() and not path.is_symlink():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    prepared = prepare(case, out_dir)
+    prepared["build_chains_s"] = round(time.monotonic() - t0, 2)
+    write_text_atomic(out_dir / "case.json",
+                      json.dumps({"case": case_record(case), "prepared": prepared,
+                                  "code": code_version()}, indent=2))
+    options = " ".join(f"-var {name} {value}" for name, value in prepared["variables"].items())
+    write_text_atomic(out_dir / "deck.vars", options + "\n")
+    return prepared
+
+
+def _check_same_case(stored: dict, case: HeapCase, out_dir: Path):
+    if {k: stored.get(k) for k in case_record(case)} != case_record(case):
+        raise UserError(f"{out_dir} holds another case ({stored}): resume it with the same "
+                        "options, or choose another --out")
+
+
+
+def recorded_version(run_dir: Path):
+    """The code version a run folder records: summary.json's if it is complete, else
+    case.json's; None if it records none (made before versions were recorded)."""
+    for name in ("summary.json", "case.json"):
+        if (Path(run_dir) / name).is_file():
+            return json.loads((Path(run_dir) / name).read_text()).get("code")
+    return None
+
+
+def _check_same_code(recorded, code: dict, out_dir: Path, what: str, allow_mixed: bool):
+    """Refuse to continue a folder that another code version `what` (made, prepared), unless
+    allow_mixed: its heap would be of neither version."""
+    if allow_mixed or same_version(recorded, code):
+        return
+    raise UserError(f"{out_dir} was {what} by another code version ({describe(recorded)}) than "
+                    f"this one ({describe(code)}): run the case again in another --out (or "
+                    "--force), or give --allow-mixed to continue it anyway")
+
+
+def _resume_point(case: HeapCase, out_dir: Path, code: dict, allow_mixed: bool):
+    """The stored preparation, the deck variables that continue `out_dir` from its best
+    readable restart (none: from the start) and the code version that prepared it."""
+    stored = json.loads((out_dir / "case.json").read_text())
+    _check_same_case(stored["case"], case, out_dir)
+    _check_same_code(stored.get("code"), code, out_dir, "prepared", allow_mixed)
+    start = {}
+    for phase, restart in resume_points(out_dir, case.protocol):
+        if readable_restart(out_dir, restart):
+            start = {"from_restart": 1, "start_phase": phase,
+                     "restart_in": restart.relative_to(out_dir)}
+            break
+        print(f"flexchain heap: skipped {restart}: LIGGGHTS cannot read it", file=sys.stderr)
+    return stored["prepared"], start, stored.get("code")
+
+
+def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False,
+             allow_mixed=False) -> dict:
+    """Build, run and measure one case in `out_dir`; returns the summary (also summary.json).
+    With resume, a complete case returns its summary and a started one continues from its
+    last restart; a folder that another code version made or prepared is refused unless
+    allow_mixed (its summary's code is then provenance.MIXED). The run holds the folder's
+    run.lock: a folder that another run holds is refused."""
+    out_dir = Path(out_dir)
+    if force and resume:
+        raise UserError("--force and --resume exclude each other")
+    code = code_version()
+    if resume and (out_dir / "summary.json").is_file():
+        summary = json.loads((out_dir / "summary.json").read_text())
+        _check_same_case(summary["inputs"], case, out_dir)
+        _check_same_code(summary.get("code"), code, out_dir, "made", allow_mixed)
+        return summary
+    if out_dir.exists() and not (force or resume):
+        raise _exists(out_dir)
+    resume = resume and out_dir.exists()
+    with RunLock(out_dir):
+        return _run_heap(case, out_dir, nprocs, force, resume, code, allow_mixed)
+
+
+def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, code, allow_mixed) -> dict:
+    started = time.monotonic()
+    if resume and (out_dir / "case.json").is_file():
+        prepared, start, prepared_by = _resume_point(case, out_dir, code, allow_mixed)
+        code = combined([prepared_by, code])
+        log_name = next_log_name(out_dir)
+    elif resume and out_dir.exists():
+        raise UserError(f"{out_dir} has no case.json: it is not a heap run folder")
+    else:
+        prepared = create_run_folder(case, out_dir, force)
+        start, log_name = {}, "log.liggghts"
+
+    timings = {"build_chains_s": prepared["build_chains_s"]}
+    t0 = time.monotonic()
+    ok, result = run_deck(case, out_dir, {**prepared["variables"], **start}, nprocs, log_name,
+                          prepared["max_steps"])
+    timings["liggghts_s"] = round(time.monotonic() - t0, 2)
+    if not ok:
+        raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")
+    loops = run_loops(result)
+    timings["steps"] = sum(steps for _, _, steps, _ in loops)
+    # bead-steps of the beads that move: a rough base's fixed beads are not integrated
+    fixed = prepared.get("n_base_beads", 0)
+    timings["bead_steps_per_s"] = round(
+        sum(steps * (atoms - fixed) for _, _, steps, atoms in loops) / timings["liggghts_s"])
+
+    t0 = time.monotonic()
+    settled = settled_column(out_dir)
+    if case.protocol == "lift" and settled is None:
+        raise UserError(f"no log in {out_dir} reports the settled column: the deck is not "
+                        f"{INPUTS / 'in.heap_lift'} of this version")
+    # Heights count from the base's top: the plate, or the rough base's layer of beads on it.
+    base_z = bead_diameter() if case.base == "rough" else 0.0
+    # The pour's base is a disk at z = 0: beads below it fell over its edge onto the catch plane.
+    disk_radius, lost_below_z = ((PourGeometry.of(case).base_radius, 0.0)
+                                 if case.protocol == "pour" else (None, None))
+    measurement = analyse_dump(out_dir / "final.dump", out_dir, base_z=base_z,
+                               settled_height=settled["settled_height_m"] if settled else None,
+                               disk_radius=disk_radius, lost_below_z=lost_below_z)
+    if settled:
+        # the volume fraction of the settled column: N V_bead / (pi R^2 H)
+        radius = float(prepared["variables"]["cylinder_radius"])
+        measurement["settled_aspect_ratio"] = settled["settled_aspect_ratio"]
+        measurement["settled_packing"] = (case.n_beads * bead_volume(bead_diameter())
+                                          / (math.pi * radius**2 * settled["settled_height_m"]))
+    from flexchain_tools.measure.paraview import write_run_paraview   # vtk only when it is needed
+    write_run_paraview(out_dir)   # chains.pvd and vtp/: the chains for ParaView
+    timings["analysis_s"] = round(time.monotonic() - t0, 2)
+    timings["total_s"] = round(time.monotonic() - started, 2)
+    summary = {
+        "status": "complete",
+        "inputs": {**case_record(case), "nprocs": nprocs, "variables": prepared["variables"]},
+        "outputs": measurement,
+        "timings": timings,
+        "liggghts_version": liggghts_version(result),
+        "code": code,
+    }
+    write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=2))
+    return summary

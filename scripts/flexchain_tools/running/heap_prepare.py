@@ -1,0 +1,91 @@
+"""The run folder's inputs of a heap case: the built chains, the wall meshes and the deck's
+variables."""
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.model import meshes
+from flexchain_tools.model.chain_builder import (BUILD_PACKING, LOOSEST_GROWTH, Cylinder,
+                                                 bead_volume, build_chains, write_data_file)
+from flexchain_tools.model.heap_case import (BULK_PACKING, HeapCase, PourGeometry, cone_radius,
+                                             container_radius)
+from flexchain_tools.model.presets import MAX_RELAX_TIME, bead_density, bead_diameter, soft_settle
+from flexchain_tools.model.rough_base import rough_base
+
+
+def prepare(case: HeapCase, run_dir: Path) -> dict:
+    """Build the chains, write chains.data and the wall meshes; return the deck's variables."""
+    p = case.preset
+    d0 = bead_diameter()
+    radius = container_radius(case)
+    volume = case.n_chains * case.chain_length * bead_volume(d0)
+    build_height = volume / (LOOSEST_GROWTH * math.pi * radius**2) + 4 * d0
+    try:
+        chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
+                              diameter=d0, density=bead_density(), packing=BUILD_PACKING,
+                              seed=case.seed)
+    except UserError as error:
+        if case.protocol == "lift":
+            raise UserError(f"--aspect-ratio {case.aspect_ratio:g} (a tube of radius "
+                            f"{1e3 * radius:.2f} mm): {error}") from None
+        raise
+    tube_height = chains.fill_height + d0
+    fixed_beads, geometry = None, {"tube_radius": radius}
+    # As a cone with a 15-degree flank (flatter than any heap here) the material would reach
+    # r15; the domain leaves room beyond it.
+    r15 = cone_radius(volume / BULK_PACKING, 15.0)
+    reach = 1.5 * max(radius, r15) + 5 * d0
+    variables = {"inputs": INPUTS, "settings": INPUTS / "model.settings",
+                 "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
+                 "dump_time": p.dump_time, "restart_time": p.dump_time}
+    if case.protocol == "lift":
+        # The tube moves in the lift, where every triangle is moved and tested at every step:
+        # rings up to 8 facet widths tall (smallest angle 7.1 deg, above the deck's curvature
+        # of 4 deg) make the same facets from a third of the triangles of the default aspect.
+        tube = meshes.frustum(radius, radius, 0.0, tube_height, aspect=8.0)
+        meshes.write_stl(run_dir / "cylinder.stl", tube, "cylinder")
+        # The lift loads, segment by segment, only the rings of the tube that a bead can reach.
+        ring_height = float(np.diff(np.unique(tube[..., 2])).max())
+        settle = soft_settle(p)
+        variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
+                         target_aspect_ratio=case.aspect_ratio,
+                         tube_ring=ring_height, lift_speed=p.lift_speed,
+                         settle_kn=settle.kn, settle_dt=settle.dt,
+                         max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
+                         max_rest_time=p.max_rest_time)
+        z_range = (-0.005, 2 * tube_height + 2 * d0)
+        max_steps = (p.max_settle_time / settle.dt
+                     + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
+    else:
+        pour = PourGeometry.of(case)
+        chains.positions[..., 2] += pour.funnel_top
+        hopper_top = pour.funnel_top + tube_height
+        meshes.write_stl(run_dir / "hopper.stl",
+                         meshes.frustum(radius, radius, pour.funnel_top, hopper_top), "hopper")
+        meshes.write_stl(run_dir / "funnel.stl",
+                         meshes.frustum(pour.orifice_radius, radius, pour.funnel_bottom,
+                                        pour.funnel_top), "funnel")
+        meshes.write_stl(run_dir / "disk.stl", meshes.disk(pour.base_radius, 0.0), "disk")
+        if case.base == "rough":
+            fixed_beads = rough_base(pour.base_radius, d0, seed=case.seed)
+        reach = max(reach, pour.base_radius + 6 * d0)
+        catch_z = -4 * d0
+        variables.update(hopper_mesh="hopper.stl", funnel_mesh="funnel.stl",
+                         disk_mesh="disk.stl", catch_z=catch_z,
+                         max_pour_time=p.max_settle_time + p.max_rest_time + 0.5)
+        z_range = (catch_z - d0, hopper_top + 2 * d0)
+        max_steps = (p.max_settle_time + p.max_rest_time + 0.5) / p.dt
+        geometry = asdict(pour)
+    variables["catch_radius"] = reach - d0      # beads thrown outward stay in the domain
+    domain = [[-reach, reach], [-reach, reach], list(z_range)]
+    write_data_file(chains, run_dir / "chains.data", domain=domain, fixed_beads=fixed_beads)
+    return {"variables": {k: str(v) for k, v in variables.items()},
+            "max_steps": int(max_steps), "n_beads": chains.n_beads,
+            "n_base_beads": 0 if fixed_beads is None else len(fixed_beads),
+            "geometry": geometry,
+            "fill_packing": round(chains.packing, 4)}   # the builder's loose fill
+

@@ -1,0 +1,210 @@
+"""Calibrating mu = mu_s = mu_r against measured angles of repose (section 5 of the model's
+source, docs/model.md).
+
+The angle is measured with replicas at a friction coefficient by an evaluation function,
+evaluate(mu) -> [Estimate per chain length], that the command builds on sweep.run_sweep (each
+evaluation is one sweep case per chain length, with replicas, in the calibration folder) and a
+test replaces by a stub.
+
+For one chain length the residual is r(mu) = mean angle - target, with the standard error s of
+the mean over the pile replicas. For several, one mu serves them all: r is the mean of the
+residuals weighted by w_i = 1/s_i^2, and its uncertainty 1/sqrt(sum w_i).
+1. Bracket: r at both ends of the range. Both above zero (or both below) beyond the uncertainty:
+   the target is out of reach; the reachable angles are reported.
+2. Refine: regula falsi with the Illinois rule (an end kept twice in a row has its residual
+   halved, so that a curved r(mu) does not stall one end) until |r| <= its uncertainty at the
+   new point ("converged"), or the bracket's angle change is within twice the uncertainty
+   ("resolution": the noise cannot tell the points apart), or max_evaluations.
+3. Result: in the final bracket each chain length's angle is fitted by a line a_i + b_i mu
+   (weights 1/s^2); the least-squares mu minimises sum w_i (a_i + b_i mu - t_i)^2, and its
+   uncertainty is 1/sqrt(sum w_i b_i^2) (for one chain length: s / b, from the local slope).
+"""
+import math
+from dataclasses import asdict, dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+MU_RANGE = (0.05, 1.0)
+MAX_EVALUATIONS = 10
+MU_DIGITS = 3        # mu is rounded to this many significant digits: folder names, repeats
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The angle of one chain length at one mu, over its replicas."""
+    chain_length: int
+    mean_deg: Optional[float]      # over the pile replicas
+    sem_deg: Optional[float]       # standard error of that mean (>= 2 piles)
+    n_piles: int
+    n_replicas: int
+
+
+def round_mu(mu: float) -> float:
+    return float(f"{mu:.{MU_DIGITS}g}")
+
+
+class Calibration:
+    """The state of one calibration: every evaluation, by mu."""
+
+    def __init__(self, evaluate: Callable, chain_lengths, targets):
+        self.evaluate = evaluate
+        self.chain_lengths = list(chain_lengths)
+        self.targets = list(targets)
+        self.points = {}
+
+    def at(self, mu) -> dict:
+        mu = round_mu(mu)
+        if mu not in self.points:
+            estimates = list(self.evaluate(mu))
+            if [e.chain_length for e in estimates] != self.chain_lengths:
+                raise ValueError(f"the evaluation of mu = {mu} gave chain lengths "
+                                 f"{[e.chain_length for e in estimates]}, "
+                                 f"not {self.chain_lengths}")
+            self.points[mu] = {"mu": mu, "estimates": estimates,
+                               **self._residual(estimates)}
+        return self.points[mu]
+
+    def _residual(self, estimates) -> dict:
+        if any(e.sem_deg is None for e in estimates):
+            return {"residual_deg": None, "uncertainty_deg": None}
+        weights = np.array([1 / max(e.sem_deg, 1e-3) ** 2 for e in estimates])
+        residuals = np.array([e.mean_deg - t for e, t in zip(estimates, self.targets)])
+        return {"residual_deg": float(weights @ residuals / weights.sum()),
+                "uncertainty_deg": float(1 / math.sqrt(weights.sum()))}
+
+
+def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
+              max_evaluations=MAX_EVALUATIONS) -> dict:
+    """Find the mu whose angles match `targets` (one per chain length); see the module's doc.
+    Returns the result: status, message, mu, mu_uncertainty, ..., and every evaluation."""
+    c = Calibration(evaluate, chain_lengths, targets)
+    ends = [c.at(mu_range[0]), c.at(mu_range[1])]
+    for point in ends:
+        unusable = [e for e in point["estimates"] if e.sem_deg is None]
+        if unusable:
+            e = unusable[0]
+            return _result(c, "no pile", f"at mu = {point['mu']:g}, M = {e.chain_length} gave "
+                           f"{e.n_piles} pile(s) in {e.n_replicas} replicas, fewer than the 2 "
+                           "an uncertainty needs: choose a --mu-range in which the heaps are "
+                           "piles", None)
+    lo, hi = ends
+    for point in ends:
+        if abs(point["residual_deg"]) <= point["uncertainty_deg"]:
+            return _result(c, "converged", f"the target lies within the uncertainty at "
+                           f"mu = {point['mu']:g}, an end of the range", (lo, hi))
+    if (lo["residual_deg"] > 0) == (hi["residual_deg"] > 0):
+        reach = "; ".join(
+            f"M = {m}: {a.mean_deg:.1f} to {b.mean_deg:.1f} deg (target {t:g})"
+            for m, t, a, b in zip(c.chain_lengths, c.targets, lo["estimates"], hi["estimates"]))
+        return _result(c, "out of reach", f"the target is out of reach for mu in "
+                       f"[{mu_range[0]:g}, {mu_range[1]:g}]: the angles reach {reach}", None)
+    if lo["residual_deg"] > 0:       # the angle falls with mu: keep lo as the negative end
+        lo, hi = hi, lo
+    r_lo, r_hi, kept = lo["residual_deg"], hi["residual_deg"], None
+    while len(c.points) < max_evaluations:
+        slope = (r_hi - r_lo) / (hi["mu"] - lo["mu"])
+        noise = max(lo["uncertainty_deg"], hi["uncertainty_deg"])
+        if abs(hi["residual_deg"] - lo["residual_deg"]) <= 2 * noise:
+            return _result(c, "resolution", "the angle changes across the bracket by no more "
+                           "than twice its uncertainty: more replicas would narrow it", (lo, hi))
+        mu = round_mu(lo["mu"] - r_lo / slope)
+        if mu in c.points:
+            return _result(c, "resolution", f"the next mu, {mu:g}, was already evaluated at "
+                           f"{MU_DIGITS} significant digits", (lo, hi))
+        point = c.at(mu)
+        if point["residual_deg"] is None:
+            e = next(e for e in point["estimates"] if e.sem_deg is None)
+            return _result(c, "no pile", f"at mu = {mu:g}, M = {e.chain_length} gave "
+                           f"{e.n_piles} pile(s) in {e.n_replicas} replicas", (lo, hi))
+        if abs(point["residual_deg"]) <= point["uncertainty_deg"]:
+            return _result(c, "converged", f"the target lies within the uncertainty at "
+                           f"mu = {mu:g}", (lo, hi, point))
+        if point["residual_deg"] < 0:
+            lo, r_lo = point, point["residual_deg"]
+            r_hi = r_hi / 2 if kept == "hi" else r_hi
+            kept = "hi"
+        else:
+            hi, r_hi = point, point["residual_deg"]
+            r_lo = r_lo / 2 if kept == "lo" else r_lo
+            kept = "lo"
+    return _result(c, "not converged", f"{max_evaluations} evaluations did not bring the "
+                   "target within the uncertainty", (lo, hi))
+
+
+def least_squares_mu(points, targets) -> tuple:
+    """(mu, uncertainty, [residual at mu per chain length]) from a line per chain length through
+    `points` (evaluations with estimates); None, None, [] if the slopes are zero or of both
+    signs."""
+    n_lengths = len(targets)
+    numerator = denominator = 0.0
+    lines = []
+    for i in range(n_lengths):
+        mus = np.array([p["mu"] for p in points])
+        means = np.array([p["estimates"][i].mean_deg for p in points])
+        sems = np.array([max(p["estimates"][i].sem_deg, 1e-3) for p in points])
+        slope, intercept = np.polyfit(mus, means, 1, w=1 / sems)
+        weight = 1 / float(np.mean(sems**2))
+        numerator += weight * slope * (targets[i] - intercept)
+        denominator += weight * slope**2
+        lines.append((slope, intercept))
+    signs = {np.sign(slope) for slope, _ in lines}
+    if not denominator > 0 or len(signs) > 1 or 0 in signs:
+        return None, None, []
+    mu = numerator / denominator
+    residuals = [intercept + slope * mu - t for (slope, intercept), t in zip(lines, targets)]
+    return float(mu), float(1 / math.sqrt(denominator)), residuals
+
+
+def _result(c: Calibration, status, message, bracket) -> dict:
+    mu = uncertainty = None
+    residuals = []
+    if bracket:
+        points = sorted({p["mu"]: p for p in bracket}.values(), key=lambda p: p["mu"])
+        mu, uncertainty, residuals = least_squares_mu(points, c.targets)
+        if mu is None:
+            best = min(points, key=lambda p: abs(p["residual_deg"]))
+            mu = best["mu"]
+            message += ("; the angles do not change the same way with mu across the bracket, "
+                        "so mu is the closest evaluation and has no uncertainty")
+    evaluations = [{"mu": p["mu"], "residual_deg": p["residual_deg"],
+                    "uncertainty_deg": p["uncertainty_deg"],
+                    "chain_lengths": [asdict(e) for e in p["estimates"]]}
+                   for p in sorted(c.points.values(), key=lambda p: p["mu"])]
+    return {"status": status, "message": message, "mu": mu, "mu_uncertainty": uncertainty,
+            "chain_lengths": c.chain_lengths, "target_angles_deg": c.targets,
+            "residuals_at_mu_deg": dict(zip(map(str, c.chain_lengths), residuals)),
+            "n_evaluations": len(c.points),
+            "n_runs": sum(e.n_replicas for p in c.points.values() for e in p["estimates"]),
+            "evaluations": evaluations}
+
+
+def plot_calibration(calibration: dict, path):
+    """calibration.png: the mean angle +- standard error against mu for each chain length, the
+    targets (dashed) and the calibrated mu +- its uncertainty (shaded)."""
+    from flexchain_tools.measure.figures import new_figure, save_png  # matplotlib when needed
+
+    figure, axes = new_figure()
+    for i, (m, target) in enumerate(zip(calibration["chain_lengths"],
+                                        calibration["target_angles_deg"])):
+        rows = [(e["mu"], e["chain_lengths"][i]) for e in calibration["evaluations"]]
+        rows = [(mu, est) for mu, est in rows if est["mean_deg"] is not None]
+        colour = f"C{i}"
+        axes.errorbar([mu for mu, _ in rows], [est["mean_deg"] for _, est in rows],
+                      yerr=[est["sem_deg"] or 0.0 for _, est in rows], marker="o", ls="none",
+                      capsize=3, color=colour, label=f"M = {m}")
+        axes.axhline(target, color=colour, ls="--", lw=1)
+    if calibration["mu"] is not None:
+        axes.axvline(calibration["mu"], color="k", lw=1)
+        if calibration["mu_uncertainty"] is not None:
+            axes.axvspan(calibration["mu"] - calibration["mu_uncertainty"],
+                         calibration["mu"] + calibration["mu_uncertainty"], color="0.85")
+    axes.set_xlabel("friction coefficient mu = mu_s = mu_r")
+    axes.set_ylabel("angle of repose (deg), mean +- standard error")
+    mu = calibration["mu"]
+    axes.set_title(f"{calibration['status']}" + (f": mu = {mu:.3g}" if mu is not None else "")
+                   + (f" +- {calibration['mu_uncertainty']:.2g}"
+                      if calibration["mu_uncertainty"] is not None else ""), fontsize=10)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    save_png(figure, path)

@@ -1,0 +1,266 @@
+"""A grid of heap cases with replicas: run the missing replicas, collect results.csv, draw the
+angle against each parameter that varies.
+
+The sweep folder holds one replica set per case (replicas.py), named by heap.case_name, and
+results.csv: one row per replica and one aggregate row per case (column `row`). A replica that
+is complete in its folder, or listed in an earlier results.csv of the folder whose run folder is
+gone (a study continued from its committed raw results), is not run again.
+
+Every row records the code version that made it (provenance.CODE_COLUMNS). A sweep refuses to
+keep replicas of another version (or of none recorded) beside those of its own, unless
+allow_mixed; the plots then draw the cases of other versions with open markers.
+"""
+import math
+import numbers
+from pathlib import Path
+
+import pandas as pd
+
+from flexchain_tools.core.atomic import atomic_path
+from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.repose import PILE, REGIMES
+from flexchain_tools.measure.run_folder import load_results
+from flexchain_tools.model.heap_case import HeapCase, case_name
+from flexchain_tools.running.heap import recorded_version
+from flexchain_tools.running.heap_runners import LocalRunner
+from flexchain_tools.running.provenance import (CODE_COLUMNS, code_version, describe, same_version,
+                                                version_columns)
+from flexchain_tools.studies.replicas import (RECORD_FIELDS, record_version, replica_dir,
+                                              replica_seeds, run_replica_sets)
+
+# The values that define a case in results.csv; the grid of a sweep varies some of them.
+GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_speed", "kn",
+                "aspect_ratio", "base"]
+RESULT_COLUMNS = GRID_COLUMNS + [
+    "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
+    "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
+    "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
+    "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
+    "regime_reason", "run_dir", "error", *CODE_COLUMNS]
+# Parameters the angle is plotted against when a sweep varies them, with their axis labels.
+PLOTTED = {"chain_length": "chain length M (beads)", "mu": "friction coefficient mu",
+           "n_beads": "beads", "lift_speed": "lift speed (m/s)",
+           "kn": "contact stiffness k_n (N/m)", "aspect_ratio": "aspect ratio H/D (target)"}
+
+
+def case_dir(out_dir, case: HeapCase) -> Path:
+    return Path(out_dir) / case_name(case)
+
+
+def grid_values(case: HeapCase) -> dict:
+    return {"protocol": case.protocol, "preset": case.preset.name,
+            "chain_length": case.chain_length, "mu": case.mu, "n_beads": case.n_beads,
+            "lift_speed": case.preset.lift_speed, "kn": case.preset.kn,
+            "aspect_ratio": case.aspect_ratio, "base": case.base}
+
+
+def _key(values: dict) -> tuple:
+    """The grid values as a comparable key (floats to 6 digits, a missing value as "")."""
+    def text(v):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            return ""
+        return f"{v:.6g}" if isinstance(v, numbers.Real) else str(v)
+    return tuple(text(values.get(name)) for name in GRID_COLUMNS)
+
+
+def _value(v):
+    return None if isinstance(v, float) and math.isnan(v) else v
+
+
+def _flag(v):
+    return None if v is None else str(v) == "True"
+
+
+def known_records(table: pd.DataFrame) -> dict:
+    """{grid key: {seed: record}} of the complete replicas in an earlier results table."""
+    known = {}
+    for _, row in table[(table["row"] == "replica") & table["regime"].isin(REGIMES)].iterrows():
+        record = {name: _value(row.get(name)) for name in RECORD_FIELDS if name in row}
+        record.update(seed=int(row["seed"]), run_dir=row["run_dir"],
+                      angle_std_deg=_value(row["sector_std_deg"]),
+                      **{name: _value(row.get(name)) for name in CODE_COLUMNS})
+        record["clean"] = _flag(record["clean"])
+        known.setdefault(_key(row), {})[record["seed"]] = record
+    return known
+
+
+def check_one_version(cases, out_dir, replicas, known: dict, code: dict):
+    """Refuse (UserError) when the sweep would keep complete replicas that another code version
+    made, or that record none: in the run folders of its cases, in the rows of its cases whose
+    folders are gone, or in the rows of other cases that results.csv keeps. The error names
+    them by case and seed."""
+    found = {}
+
+    def note(label, seed, version):
+        if not same_version(version, code):
+            found.setdefault((label, describe(version)), []).append(int(seed))
+
+    grid = set()
+    for case in cases:
+        key = _key(grid_values(case))
+        grid.add(key)
+        for seed in replica_seeds(case, replicas):
+            run_dir = replica_dir(case_dir(out_dir, case), seed)
+            if run_dir.exists():
+                note(case_name(case), seed, recorded_version(run_dir))
+            elif seed in known.get(key, {}):
+                note(case_name(case), seed, record_version(known[key][seed]))
+    for key, records in known.items():
+        if key not in grid:
+            for seed, record in records.items():
+                note(Path(record["run_dir"]).parent.name, seed, record_version(record))
+    if found:
+        listed = "; ".join(f"{label} seed{'s' if len(seeds) > 1 else ''} "
+                           f"{', '.join(map(str, sorted(seeds)))} ({version})"
+                           for (label, version), seeds in sorted(found.items()))
+        raise UserError(f"{out_dir} holds replicas of another code version than this one "
+                        f"({describe(code)}): {listed}. Rerun them (remove their rows from "
+                        "results.csv and their run folders, or use another --out), or give "
+                        "--allow-mixed to keep them beside this version's")
+
+
+def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
+              allow_mixed=False) -> pd.DataFrame:
+    """Run every replica of every case that is not complete yet, then collect the results.
+    `runner` runs the heaps (heap_runners, slurm_array; default: one at a time on `nprocs`
+    ranks). Replicas of another code version are refused unless allow_mixed
+    (check_one_version)."""
+    out_dir = Path(out_dir)
+    previous = (known_records(load_results(out_dir)) if (out_dir / "results.csv").is_file()
+                else {})
+    if not allow_mixed:
+        check_one_version(cases, out_dir, replicas, previous, code_version())
+    sets = [(case, case_dir(out_dir, case), replicas, previous.get(_key(grid_values(case))))
+            for case in cases]
+    summaries = run_replica_sets(sets, runner or LocalRunner(1, nprocs), stream, allow_mixed)
+    rows = []
+    for case, (_, folder, _, _), summary in zip(cases, sets, summaries):
+        grid = grid_values(case)
+        for record in summary["replicas"]:
+            row = {**record, **grid, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
+            row["angle_std_deg"] = None
+            rows.append(row)
+        for failure in summary["failed"]:
+            rows.append({**grid, "row": "replica", "regime": "failed", **failure})
+        a = summary["aggregate"]
+        rows.append({**grid, "row": "aggregate", "regime": a["regime"],
+                     "angle_of_repose_deg": a["angle_mean_deg"],
+                     "angle_std_deg": a["angle_std_deg"], "angle_sem_deg": a["angle_sem_deg"],
+                     "n_replicas": a["n_replicas"], "n_piles": a["n_piles"],
+                     "pile_fraction": a["pile_fraction"], "height_ratio": a["height_ratio_mean"],
+                     "settled_aspect_ratio": a["settled_aspect_ratio_mean"],
+                     "regime_reason": a["uncertainty_note"], "run_dir": str(folder),
+                     "error": f"{len(summary['failed'])} replica(s) failed"
+                              if summary["failed"] else None,
+                     **version_columns(summary["code"])})
+    return pd.DataFrame(rows, columns=RESULT_COLUMNS)
+
+
+def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
+    """Write out_dir/results.csv: `results` and the rows of an earlier results.csv there for
+    cases that `results` does not hold (a study continued with other cases keeps them all, and
+    the columns they have beyond RESULT_COLUMNS, such as a code_note); then draw the plots
+    (draw_sweep_plots, which mark the cases of another version than this code). Each file whole
+    or not at all. Returns the table."""
+    out_dir = Path(out_dir)
+    if (out_dir / "results.csv").is_file():
+        earlier = load_results(out_dir)
+        new_cases = {_key(row) for _, row in results.iterrows()}
+        kept = earlier[[_key(row) not in new_cases for _, row in earlier.iterrows()]]
+        if not kept.empty:
+            extra = [c for c in kept.columns if c not in RESULT_COLUMNS]
+            results = pd.concat([kept.reindex(columns=RESULT_COLUMNS + extra), results],
+                                ignore_index=True)
+    with atomic_path(out_dir / "results.csv") as path:
+        results.to_csv(path, index=False)
+    draw_sweep_plots(results, out_dir, code_version()["fingerprint"])
+    return results
+
+
+def varied(results: pd.DataFrame) -> list:
+    """The grid columns that take more than one value."""
+    return [c for c in PLOTTED if results[c].nunique(dropna=True) > 1]
+
+
+def varied_apart_from(results: pd.DataFrame, x: str) -> list:
+    """The varied grid columns other than `x` that take more than one value at some value of
+    `x`: those that make separate curves. A column that follows from `x` (the default preset's
+    beads follow the chain length) makes none."""
+    return [c for c in varied(results)
+            if c != x and results.groupby(x)[c].nunique(dropna=True).max() > 1]
+
+
+def of_other_versions(rows: pd.DataFrame, fingerprint) -> pd.Series:
+    """Which rows another code version made than `fingerprint` (None: no row is known to be
+    another's): those with another fingerprint or none, and those with a code_note (a note set
+    on committed rows that an earlier code made, see docs/validation.md)."""
+    other = pd.Series(False, index=rows.index)
+    if fingerprint is not None:
+        other |= rows["fingerprint"].ne(fingerprint) if "fingerprint" in rows else True
+    if "code_note" in rows:
+        other |= rows["code_note"].fillna("").astype(str).str.strip() != ""
+    return other
+
+
+def draw_sweep_plots(results: pd.DataFrame, out_dir, fingerprint=None) -> list:
+    """repose_vs_M.png (always), and repose_vs_<parameter>.png for each other parameter the
+    sweep varies: the mean angle of each case that is a pile, +- its standard error over the
+    pile replicas, one curve per combination of the other varied parameters. Cases of another
+    code version than `fingerprint` (None: the fingerprint most of the cases have, if any) are
+    drawn open (of_other_versions). Returns the paths."""
+    aggregates = results[results["row"] == "aggregate"]
+    recorded = aggregates.get("fingerprint", pd.Series(dtype=object)).dropna()
+    if fingerprint is None and not recorded.empty:
+        fingerprint = recorded.mode().iloc[0]
+    aggregates = aggregates.assign(other_version=of_other_versions(aggregates, fingerprint))
+    others = varied_apart_from(aggregates, "chain_length")
+    paths = [_plot_angle_against(aggregates, "chain_length", Path(out_dir) / "repose_vs_M.png")]
+    for column in others:
+        paths.append(_plot_angle_against(aggregates, column,
+                                         Path(out_dir) / f"repose_vs_{column}.png"))
+    return paths
+
+
+def _plot_angle_against(aggregates, x, path) -> Path:
+    from flexchain_tools.measure.figures import new_figure, save_png  # matplotlib when needed
+
+    figure, axes = new_figure()
+    piles = aggregates[aggregates["regime"] == PILE]
+    curves = varied_apart_from(aggregates, x)
+    groups = piles.groupby(curves, dropna=False) if curves else [((), piles)]
+    for values, group in groups:
+        values = values if isinstance(values, tuple) else (values,)
+        label = ", ".join(f"{c} = {v:g}" for c, v in zip(curves, values)) or None
+        group = group.sort_values(x)
+        bars = axes.errorbar(group[x], group["angle_of_repose_deg"],
+                             yerr=group["angle_sem_deg"].fillna(0.0), capsize=3, label=label)
+        colour = bars.lines[0].get_color()
+        for other, points in group.groupby("other_version"):
+            axes.plot(points[x], points["angle_of_repose_deg"], "o", color=colour,
+                      markerfacecolor="none" if other else colour)
+        if "n_beads" in varied(aggregates) and "n_beads" not in curves + [x]:
+            for _, point in group.iterrows():   # the beads follow x: name them at each point
+                axes.annotate(f"{point['n_beads']:,.0f} beads",
+                              (point[x], point["angle_of_repose_deg"]),
+                              textcoords="offset points", xytext=(6, -12), fontsize=8)
+    span = aggregates[x].max() / aggregates[x].min() if aggregates[x].min() > 0 else 1
+    if x != "chain_length" and span >= 8:
+        axes.set_xscale("log")
+    axes.set_xlabel(PLOTTED[x])
+    axes.set_ylabel("angle of repose (deg), mean +- standard error")
+    notes = []
+    left_out = aggregates[aggregates["regime"] != PILE]
+    if not left_out.empty:
+        name = "M" if x == "chain_length" else x
+        cases = ", ".join(f"{name} = {row[x]:g} ({row['regime']})"
+                          for _, row in left_out.iterrows())
+        notes.append(f"not piles, left out: {cases}")
+    if piles["other_version"].any():
+        notes.append(f"open: {piles['other_version'].sum()} of another code version")
+    if notes:
+        axes.set_title("; ".join(notes), fontsize=9)
+    if curves and not piles.empty:
+        axes.legend(fontsize=8)
+    figure.tight_layout()
+    save_png(figure, path)
+    return path
