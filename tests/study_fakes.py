@@ -1,19 +1,24 @@
 """A stand-in for heap.run_heap in the tests of replicas, sweeps and studies: it writes the
 summary.json that a complete run would, with outputs from a given response, without LIGGGHTS."""
+import hashlib
 import json
+import sys
 import threading
 import time
 from pathlib import Path
 
+from flexchain_tools.measure.identity import measure_identity
 from flexchain_tools.measure.repose import PILE
 from flexchain_tools.model.heap_case import case_record
-from flexchain_tools.running.provenance import code_version
+from flexchain_tools.running.heap import expected_version
+from flexchain_tools.studies import sweep
 
 
 class FakeHeaps:
     """Call as run_heap(case, run_dir, nprocs, resume, allow_mixed). `response(case)` returns
     the outputs' regime, angle and height ratio as a dict; every call is recorded in `calls`.
-    The summary records this checkout's code version, as a real run would."""
+    The summary records the code version of the run this code prepares for the case, as a
+    real run would."""
 
     def __init__(self, response):
         self.response = response
@@ -37,7 +42,7 @@ class FakeHeaps:
                    "settled_packing": 0.47, "height_m": 0.02, "base_radius_m": 0.03,
                    "n_sectors_fitted": 8, "n_beads": case.n_beads}
         summary = {"status": "complete", "inputs": {**case_record(case), "nprocs": nprocs},
-                   "outputs": outputs, "code": code_version()}
+                   "outputs": outputs, "code": expected_version(case)}
         (run_dir / "summary.json").write_text(json.dumps(summary))
         return summary
 
@@ -66,3 +71,19 @@ class TimedHeaps(FakeHeaps):
         finally:
             with self.lock:
                 self.running -= 1
+
+
+def record_versions(case) -> dict:
+    """A stand-in for heap.expected_version: a run identity hashed from the case record, with
+    no folder prepared (which takes 1-10 s a case)."""
+    record = json.dumps(case_record(case), sort_keys=True).encode()
+    return {"commit": "test", "clean": True,
+            "run_identity": hashlib.sha256(record).hexdigest()[:16],
+            "measure_identity": measure_identity()}
+
+
+def use_record_versions(monkeypatch):
+    """In a test that times stand-in heaps, the fakes and the sweeps' version check take
+    record_versions instead of preparing each case: one case, one identity, as before."""
+    monkeypatch.setattr(sys.modules[__name__], "expected_version", record_versions)
+    monkeypatch.setattr(sweep, "expected_version", record_versions)

@@ -4,7 +4,7 @@ refused."""
 import pytest
 
 from flexchain_tools.core.errors import UserError
-from flexchain_tools.model.heap_case import case_name, case_record, make_case
+from flexchain_tools.model.heap_case import case_name, case_record, container_radius, make_case
 from flexchain_tools.model.presets import PRESETS, stable_time_step
 
 
@@ -58,3 +58,59 @@ def test_options_that_make_no_case_of_their_own_are_refused(options, message):
     with pytest.raises(UserError) as error:
         make_case(protocol, 12, 0.3, "default", **options)
     assert str(error.value) == message
+
+
+# --- the lab's tube: a fixed diameter ---
+
+BEAD_VOLUME = 3.14159265358979 / 6 * 0.002**3     # m^3, a bead of 2 mm
+
+
+def test_in_a_tube_of_given_diameter_the_beads_follow_from_the_aspect_ratio():
+    # chains of 12 settle in a tube of radius 8 mm to phi = 0.503 - 0.263 * d0 / R (heaps.md)
+    phi = 0.503 - 0.263 * 0.002 / 0.008
+    column = 3.14159265358979 * 0.008**2 * (10 * 0.016)      # H/D 10 in D = 16 mm
+    expected = round(column * phi / BEAD_VOLUME / 12) * 12
+    case = make_case("lift", 12, 0.3, tube_diameter=0.016, aspect_ratio=10)
+    assert case.n_beads == expected == 3360
+    assert container_radius(case) == 0.008
+    # the case's H/D is that of the whole chains it holds
+    assert case.aspect_ratio == pytest.approx(3360 * BEAD_VOLUME / (phi * column / 10))
+    assert case_name(case) == "lift-M12-mu0.3-default-N3360-D16mm"
+    assert case.bead_mass == pytest.approx(3360 * BEAD_VOLUME * 7850)
+
+
+def test_in_a_tube_of_given_diameter_the_aspect_ratio_follows_from_the_beads():
+    phi = 0.581 - 0.166 * 0.002 / 0.011                     # single beads, D = 22 mm
+    case = make_case("lift", 1, 0.3, tube_diameter=0.022, beads=5000)
+    height = 5000 * BEAD_VOLUME / (phi * 3.14159265358979 * 0.011**2)
+    assert case.aspect_ratio == pytest.approx(height / 0.022)
+    assert case.n_beads == 5000 and case_name(case) == "lift-M1-mu0.3-default-N5000-D22mm"
+    # the preset's H/D when neither is given
+    assert make_case("lift", 1, 0.3, tube_diameter=0.022).aspect_ratio == pytest.approx(1.0,
+                                                                                       rel=0.01)
+
+
+@pytest.mark.parametrize("protocol, options, message", [
+    ("lift", {"tube_diameter": 0.016, "beads": 3228, "aspect_ratio": 10},
+     "--tube-diameter with both --beads and --aspect-ratio: give one of the two, the other "
+     "follows from the tube (the lab fixes the tube and sets the H/D by the mass it pours in)"),
+    ("pour", {"tube_diameter": 0.016}, "--tube-diameter sets the lift's tube; the pour has none"),
+    ("lift", {"tube_diameter": 0.0099}, "--tube-diameter must lie in [10, 1000] mm (5 bead "
+                                        "diameters to 1 m), got 9.9 mm"),
+    ("lift", {"tube_diameter": 1.5}, "--tube-diameter must lie in [10, 1000] mm (5 bead "
+                                     "diameters to 1 m), got 1500 mm"),
+])
+def test_a_tube_that_makes_no_case_is_refused(protocol, options, message):
+    with pytest.raises(UserError) as error:
+        make_case(protocol, 12, 0.3, "default", **options)
+    assert str(error.value) == message
+
+
+def test_the_command_takes_the_tube_in_mm_and_refuses_metres(capsys, tmp_path):
+    from flexchain_tools.cli import main
+    assert main(["heap", "--protocol", "lift", "--tube-diameter", "0.016", "--prepare-only",
+                 "--out", str(tmp_path / "run")]) == 2
+    assert capsys.readouterr().err == (
+        "flexchain heap: error: --tube-diameter is the tube's inner diameter in mm, got 0.016: "
+        "0.016 looks like metres; for a 16 mm tube give --tube-diameter 16\n")
+    assert not (tmp_path / "run").exists()

@@ -236,7 +236,9 @@ def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
 
 @pytest.mark.parametrize("protocol, overrides", [
     ("pour", {}), ("pour", {"beads": 1008, "kn": 1e5, "base": "flat"}),
-    ("lift", {"lift_speed": 0.016, "aspect_ratio": 2.5, "seed": 7}), ("lift", {"mu": 0.123456})])
+    ("lift", {"lift_speed": 0.016, "aspect_ratio": 2.5, "seed": 7}), ("lift", {"mu": 0.123456}),
+    ("lift", {"tube_diameter": 0.016, "aspect_ratio": 4}),
+    ("lift", {"tube_diameter": 0.022, "beads": 1200, "lift_speed": 0.01})])
 def test_an_array_task_gets_the_heap_options_of_its_case(protocol, overrides):
     from flexchain_tools.cli import build_parser
     from flexchain_tools.commands.heap import case_from_args
@@ -305,3 +307,32 @@ def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_aga
     wait_for_the_queue()
     assert main(command) == 1                               # and fails again, alone
     assert len(json.loads((out / "slurm" / "tasks.json").read_text())) == 4
+
+
+NO_CONTROLLER = """#!/bin/sh
+echo "{tool}: error: resolve_ctls_from_dns_srv: res_nsearch error: Unknown host" >&2
+echo "{tool}: error: fetch_config: DNS SRV lookup failed" >&2
+echo "{tool}: error: Could not establish a configuration source" >&2
+exit 1
+"""
+
+
+def test_a_sweep_says_in_one_line_that_no_slurm_controller_answered(tmp_path, monkeypatch,
+                                                                     capsys):
+    """sbatch and squeue of a machine with SLURM's commands but no controller (stand-ins that
+    print what sbatch prints then): one line that says so and what to check."""
+    from flexchain_tools.cli import main
+    tools = tmp_path / "bin"
+    tools.mkdir()
+    for tool in ("sbatch", "squeue"):
+        (tools / tool).write_text(NO_CONTROLLER.format(tool=tool))
+        (tools / tool).chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tools}:{os.environ['PATH']}")
+    assert main(["sweep", "--preset", "quick", "--chain-length", "12", "--replicas", "1",
+                 "--np", "1", "--slurm", "--out", str(tmp_path / "sweep")]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and error.startswith(
+        "flexchain sweep: error: no SLURM controller answered sbatch (sbatch: error: "
+        "resolve_ctls_from_dns_srv")
+    assert "check that slurmctld runs and that this machine's slurm.conf (or $SLURM_CONF) " \
+           "names it (`scontrol ping` tells), or leave out --slurm" in error

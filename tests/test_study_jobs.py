@@ -13,7 +13,7 @@ from flexchain_tools.cli import main
 from flexchain_tools.commands import heaps_per_hour
 from flexchain_tools.running.deck_runner import Progress
 from flexchain_tools.studies import replicas
-from study_fakes import TimedHeaps
+from study_fakes import TimedHeaps, use_record_versions
 
 
 def pile(case):
@@ -29,6 +29,7 @@ def sweep(out, *options):
 def two_cores(monkeypatch):
     monkeypatch.setattr(layout, "usable_cores", lambda: 2)
     monkeypatch.setattr(layout, "cpu_model", lambda: "Test CPU 2000")
+    use_record_versions(monkeypatch)      # the heaps' times are the stand-ins' sleeps only
 
 
 def test_jobs_run_heaps_at_once_and_give_the_results_of_one_at_a_time(tmp_path, monkeypatch,

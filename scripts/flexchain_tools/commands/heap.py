@@ -14,7 +14,10 @@ from flexchain_tools.studies.replicas import run_replicas
 
 # The options of a case that a sweep takes as lists (its grid is their product), with the
 # HeapCase override each one sets.
-GRID_OPTIONS = ("chain_length", "mu", "beads", "lift_speed", "kn", "aspect_ratio")
+GRID_OPTIONS = ("chain_length", "mu", "beads", "lift_speed", "kn", "aspect_ratio",
+                "tube_diameter")
+# A tube diameter below this many mm is taken for one given in metres by mistake.
+SMALLEST_TUBE_MM = 1.0
 
 
 def add_case_options(parser, lists=(), without=()):
@@ -47,6 +50,10 @@ def add_case_options(parser, lists=(), without=()):
            help="lift: aspect ratio H/D of the settled column instead of the preset's for this "
                 "M; the tube radius follows from the beads and the settled packing "
                 "(docs/heaps.md)")
+    option("tube_diameter", "--tube-diameter", type=float, metavar="D_MM",
+           help="lift: the tube's inner diameter in mm (the model's source: 16, 22, 60, 104); "
+                "then the beads follow from --aspect-ratio (default the preset's), or the H/D "
+                "from --beads; not both")
     if "base" not in without:
         parser.add_argument("--base", choices=BASES,
                             help="pour: the base the heap forms on: rough (a fixed layer of "
@@ -67,12 +74,25 @@ def add_case_options(parser, lists=(), without=()):
 
 def case_from_args(args, **grid):
     """The case that args define, with `grid` (GRID_OPTIONS names) replacing their values."""
-    values = {name: grid[name] if name in grid else getattr(args, name)
+    values = {name: grid[name] if name in grid else getattr(args, name, None)
               for name in GRID_OPTIONS}
     return make_case(args.protocol, values["chain_length"], values["mu"], args.preset,
                      seed=args.seed, beads=values["beads"], lift_speed=values["lift_speed"],
                      kn=values["kn"], aspect_ratio=values["aspect_ratio"],
-                     base=getattr(args, "base", None))
+                     base=getattr(args, "base", None),
+                     tube_diameter=metres_of_tube(values["tube_diameter"]))
+
+
+def metres_of_tube(millimetres):
+    """--tube-diameter (mm) in metres; a value that looks like metres is refused with a hint."""
+    if millimetres is None:
+        return None
+    if not millimetres >= SMALLEST_TUBE_MM:
+        hint = (f": {millimetres:g} looks like metres; for a {1e3 * millimetres:g} mm tube give "
+                f"--tube-diameter {1e3 * millimetres:g}" if 0 < millimetres < 1 else "")
+        raise UserError(f"--tube-diameter is the tube's inner diameter in mm, got "
+                        f"{millimetres:g}{hint}")
+    return millimetres / 1e3
 
 
 def check_replicas(replicas, least=1, why=""):
@@ -158,9 +178,14 @@ def print_how_to_run(folder, protocol, nprocs):
 
 
 def print_outputs(outputs):
-    """One line: the regime and, for a pile, its angle; plainly not an angle otherwise."""
+    """One line: the regime and, for a pile, its angle; plainly not an angle otherwise; for a
+    lift, the tube, the settled H/D and the mass."""
     ratio = outputs.get("height_ratio")
     height = f", height ratio {ratio:.2f}" if ratio is not None else ""
+    if outputs.get("tube_diameter_m") is not None:
+        height += (f"; lift from a tube of D = {1e3 * outputs['tube_diameter_m']:.1f} mm, "
+                   f"settled H/D {outputs['settled_aspect_ratio']:.2f}, "
+                   f"{outputs['mass_g']:.1f} g")
     lost = outputs.get("n_beads_lost")
     base = "" if lost is None else (
         f"; footprint out to {1e3 * outputs['footprint_reach_m']:.1f} mm on a base of "

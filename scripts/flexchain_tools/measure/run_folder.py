@@ -26,17 +26,22 @@ def load_summary(run_dir) -> dict:
     return _read_json(path)
 
 
+# The version columns of results.csv that are text even when they look like numbers.
+VERSION_TEXT_COLUMNS = ("commit", "run_identity", "measure_identity", "fingerprint")
+
+
 def load_results(sweep) -> pd.DataFrame:
     """A sweep's results.csv (give the file or the sweep folder): one row per replica and per
-    case, each with the code version that made it (commit, clean, fingerprint)."""
+    case, each with the code version that made it (commit, clean, run_identity,
+    measure_identity; the rows of older studies may have a fingerprint instead)."""
     path = Path(sweep)
     if path.is_dir():
         path = path / "results.csv"
     if not path.is_file():
         raise UserError(f"{path} does not exist: give a sweep folder or its results.csv")
     try:
-        # a commit's sha or a fingerprint of decimal digits is text all the same
-        return pd.read_csv(path, dtype={"commit": str, "fingerprint": str})
+        # a commit's sha or an identity of decimal digits is text all the same
+        return pd.read_csv(path, dtype={name: str for name in VERSION_TEXT_COLUMNS})
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as error:
         raise UserError(f"{path} is not a results table: {error}") from None
 

@@ -9,7 +9,8 @@ import numpy as np
 
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.chain_builder import bead_volume
-from flexchain_tools.model.presets import PRESETS, Preset, bead_diameter, with_stiffness
+from flexchain_tools.model.presets import (PRESETS, Preset, bead_density, bead_diameter,
+                                           with_stiffness)
 
 PROTOCOLS = ("lift", "pour")
 # The pour's base: a disk with a rough layer of fixed beads on it (rough_base.py), or the bare
@@ -31,6 +32,8 @@ SETTLED_PACKING = ((1, 0.581, 0.166), (12, 0.503, 0.263), (24, 0.505, 0.366))
 # not of the material, and a chain needs about 4 d to turn back inside it (its tightest U-turn is
 # half its smallest loop, 5.85 mm between centres, plus a bead).
 MIN_TUBE_DIAMETERS = 5.0
+# The widest tube a lift may have (m): the model's source's widest cylinder is 104 mm.
+MAX_TUBE_DIAMETER = 1.0
 
 
 def settled_packing(chain_length: int, radius: float) -> float:
@@ -58,6 +61,8 @@ class HeapCase:
     seed: int = 1
     aspect_ratio: Optional[float] = None   # lift: the settled column's H/D; pour: None
     base: Optional[str] = None             # pour: one of BASES; lift: None (its floor plate)
+    tube_diameter: Optional[float] = None  # lift: the tube's inner diameter (m), if given;
+                                           # None: it follows from the beads and the H/D
 
     def validate(self):
         if self.protocol not in PROTOCOLS:
@@ -91,7 +96,14 @@ class HeapCase:
         if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
             raise UserError(f"--aspect-ratio H/D must be a positive number, got "
                             f"{self.aspect_ratio}")
-        radius, narrowest = container_radius(self), MIN_TUBE_DIAMETERS * bead_diameter() / 2
+        narrowest = MIN_TUBE_DIAMETERS * bead_diameter()
+        if self.tube_diameter is not None:
+            if not narrowest <= self.tube_diameter <= MAX_TUBE_DIAMETER:
+                raise UserError(f"--tube-diameter must lie in [{1e3 * narrowest:g}, "
+                                f"{1e3 * MAX_TUBE_DIAMETER:g}] mm ({MIN_TUBE_DIAMETERS:g} bead "
+                                f"diameters to 1 m), got {1e3 * self.tube_diameter:g} mm")
+            return
+        radius, narrowest = container_radius(self), narrowest / 2
         if radius < narrowest:
             largest = (self.n_beads * bead_volume(bead_diameter())
                        / (2 * math.pi * settled_packing(self.chain_length, narrowest)
@@ -104,6 +116,11 @@ class HeapCase:
                 f"H/D must be at most {largest:.3g} (or use more --beads)")
 
     @property
+    def bead_mass(self) -> float:
+        """The mass of the case's beads (kg)."""
+        return self.n_beads * bead_volume(bead_diameter()) * bead_density()
+
+    @property
     def n_chains(self) -> int:
         return self.preset.n_beads // self.chain_length
 
@@ -113,23 +130,37 @@ class HeapCase:
 
 
 def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
-              kn=None, aspect_ratio=None, base=None) -> HeapCase:
+              kn=None, aspect_ratio=None, base=None, tube_diameter=None) -> HeapCase:
     """The case of a preset with the given overrides (None: the preset's); for the lift, the
     aspect ratio defaults to the preset's for this chain length, for the pour the base to
-    rough. Validated."""
+    rough. A lift's tube_diameter (m) fixes the tube as the lab does: the beads then follow
+    from the aspect ratio, or the aspect ratio from the beads (not both given). Validated."""
     if protocol == "pour" and lift_speed is not None:
         raise UserError("--lift-speed sets the speed of the lift's tube; the pour has no lift")
+    if tube_diameter is not None:
+        if protocol != "lift":
+            raise UserError("--tube-diameter sets the lift's tube; the pour has none")
+        if beads is not None and aspect_ratio is not None:
+            raise UserError("--tube-diameter with both --beads and --aspect-ratio: give one of "
+                            "the two, the other follows from the tube (the lab fixes the tube "
+                            "and sets the H/D by the mass it pours in)")
     case = _case_of(protocol, chain_length, mu, preset, seed, beads, lift_speed, kn,
-                    aspect_ratio, base)
+                    aspect_ratio, base, tube_diameter)
     case.validate()
     return case
 
 
 def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
-             kn=None, aspect_ratio=None, base=None) -> HeapCase:
+             kn=None, aspect_ratio=None, base=None, tube_diameter=None) -> HeapCase:
     p = PRESETS[preset]
     if kn is not None:
         p = with_stiffness(p, kn)
+    if tube_diameter is not None and chain_length >= 1:
+        # The tube and the beads make the case; its H/D is the one those beads settle to.
+        if beads is None:
+            aspect_ratio = p.aspect_ratio(chain_length) if aspect_ratio is None else aspect_ratio
+            beads = beads_in_tube(tube_diameter, aspect_ratio, chain_length)
+        aspect_ratio = tube_aspect_ratio(tube_diameter, beads, chain_length)
     p = replace(p, n_beads=p.beads(chain_length) if beads is None else beads)
     if lift_speed is not None:
         p = replace(p, lift_speed=lift_speed)
@@ -137,13 +168,32 @@ def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, l
         aspect_ratio = p.aspect_ratio(chain_length)
     if base is None and protocol == "pour":
         base = BASES[0]
-    return HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base)
+    return HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base, tube_diameter)
+
+
+def beads_in_tube(diameter: float, aspect_ratio: float, chain_length: int) -> int:
+    """The whole chains of beads (at least one chain) that settle into a column of
+    `aspect_ratio` H/D in a tube of `diameter` (m), at the settled packing of that tube."""
+    radius = diameter / 2
+    volume = math.pi * radius**2 * 2 * radius * aspect_ratio
+    n = volume * settled_packing(chain_length, radius) / bead_volume(bead_diameter())
+    return max(1, round(n / chain_length)) * chain_length
+
+
+def tube_aspect_ratio(diameter: float, n_beads: int, chain_length: int) -> float:
+    """The H/D of the column that n_beads beads settle into in a tube of `diameter` (m)."""
+    radius = diameter / 2
+    height = (n_beads * bead_volume(bead_diameter())
+              / (settled_packing(chain_length, radius) * math.pi * radius**2))
+    return height / diameter
 
 
 # How a case's folder name writes a value that differs from its preset's case, by field (of
 # HeapCase or its Preset), in the order the name lists them; other fields as <field><value>.
 NAME_PARTS = {"n_beads": "N{}", "lift_speed": "v{}", "aspect_ratio": "ar{}", "kn": "kn{}",
-              "base": "{}", "seed": "seed{}"}
+              "base": "{}", "tube_diameter": "D{}mm", "seed": "seed{}"}
+# Fields that a name writes in other units than the case stores: the tube in mm.
+NAME_SCALES = {"tube_diameter": 1e3}
 
 
 def case_fields(case: HeapCase) -> dict:
@@ -160,13 +210,18 @@ def case_name(case: HeapCase, replicas: int = 1) -> str:
     """The folder name of a case: protocol, M, mu, preset, then each value of the case that
     differs from the preset's own case (make_case(protocol, M, mu, preset)), as NAME_PARTS
     writes it, and the number of replicas unless it is 1. Two cases that differ in any value
-    get different names; the preset's own case has none of these parts."""
+    get different names; the preset's own case has none of these parts. In a tube of a given
+    diameter the H/D follows from the beads, so the name gives the beads and the tube only."""
     own = case_fields(_case_of(case.protocol, case.chain_length, case.mu, case.preset.name))
     fields = case_fields(case)
+    derived = {"aspect_ratio"} if case.tube_diameter is not None else set()
     name = f"{case.protocol}-M{case.chain_length}-mu{_text(case.mu)}-{case.preset.name}"
     for field in [*NAME_PARTS, *(f for f in fields if f not in NAME_PARTS)]:
-        if fields[field] != own[field]:
-            name += "-" + NAME_PARTS.get(field, field + "{}").format(_text(fields[field]))
+        if fields[field] != own[field] and field not in derived:
+            value = fields[field]
+            if field in NAME_SCALES:
+                value = float(f"{value * NAME_SCALES[field]:.12g}")
+            name += "-" + NAME_PARTS.get(field, field + "{}").format(_text(value))
     if replicas != 1:
         name += f"-x{replicas}"
     return name
@@ -183,10 +238,12 @@ def _text(value) -> str:
 
 
 def container_radius(case: HeapCase) -> float:
-    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius), where the chains
-    are built."""
+    """The lift's tube (its given diameter, else lift_tube_radius); the pour's hopper
+    (hopper_radius), where the chains are built."""
     if case.protocol == "pour":
         return hopper_radius(case.n_beads)
+    if case.tube_diameter is not None:
+        return case.tube_diameter / 2
     return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
 
 

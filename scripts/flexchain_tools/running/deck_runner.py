@@ -94,11 +94,15 @@ def resume_points(run_dir: Path, protocol: str) -> list:
     return points
 
 
+def deck_of(case: HeapCase) -> Path:
+    """The deck that forms the case's heap: inputs/in.heap_<protocol>."""
+    return INPUTS / f"in.heap_{case.protocol}"
+
+
 def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_name: str,
              max_steps: int):
     """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
-    deck = INPUTS / f"in.heap_{case.protocol}"
-    command = liggghts_command(deck, nprocs, variables, log_file=log_name)
+    command = liggghts_command(deck_of(case), nprocs, variables, log_file=log_name)
     progress = Progress(max_steps, label=RUN_LABEL.get())
     output = []
     with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

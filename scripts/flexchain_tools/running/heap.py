@@ -1,8 +1,9 @@
 """The heap workflow: build chains, write the walls, run a heap deck under mpirun, measure.
 
 A run folder holds everything of one case:
-  case.json            the case, the deck variables and the code version that prepared it
-                       (provenance.py), written before the run
+  case.json            the case, the deck variables and the code version of the run it
+                       prepares (provenance.py: its run and measure identities), written
+                       before the run
   chains.data, *.stl   the built chains and the wall meshes
   log.liggghts         LIGGGHTS's log; a resumed run writes log.resume<k>.liggghts
   dump/ vtk/ links/ restart/, final.dump, final.restart   what the deck writes
@@ -12,11 +13,13 @@ A run folder holds everything of one case:
                        its `code` is the version that made the heap
   run.lock             held while a run writes the folder: one run at a time (run_lock.py)
 """
+import functools
 import json
 import math
 import re
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Optional
@@ -28,10 +31,10 @@ from flexchain_tools.measure.repose_report import analyse_dump
 from flexchain_tools.model.chain_builder import bead_volume
 from flexchain_tools.model.heap_case import HeapCase, PourGeometry, case_record
 from flexchain_tools.model.presets import bead_diameter
-from flexchain_tools.running.deck_runner import (liggghts_version, next_log_name, readable_restart,
-                                                 resume_points, run_deck)
+from flexchain_tools.running.deck_runner import (deck_of, liggghts_version, next_log_name,
+                                                 readable_restart, resume_points, run_deck)
 from flexchain_tools.running.heap_prepare import prepare
-from flexchain_tools.running.provenance import code_version, combined, describe, same_version
+from flexchain_tools.running.provenance import MIXED, code_version, describe, same_version
 from flexchain_tools.running.run_lock import LOCK_NAME, RunLock
 from flexchain_tools.running.run_log import run_loops
 
@@ -60,7 +63,8 @@ def _exists(out_dir) -> UserError:
 def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     """Make `out_dir` with the built chains, the meshes, case.json and deck.vars (the deck's
     -var options, for running the deck by hand or from a batch script). With force, whatever
-    `out_dir` held goes, but for the lock of the run that replaces it (run_lock.py)."""
+    `out_dir` held goes, but for the lock of the run that replaces it (run_lock.py). Returns
+    the preparation, with the code version of the run it prepares under "code"."""
     case.validate()
     held = [p for p in out_dir.iterdir() if p.name != LOCK_NAME] if out_dir.exists() else []
     if held:
@@ -75,12 +79,21 @@ def create_run_folder(case: HeapCase, out_dir: Path, force=False) -> dict:
     t0 = time.monotonic()
     prepared = prepare(case, out_dir)
     prepared["build_chains_s"] = round(time.monotonic() - t0, 2)
+    code = code_version(out_dir, deck_of(case), prepared["variables"])
     write_text_atomic(out_dir / "case.json",
                       json.dumps({"case": case_record(case), "prepared": prepared,
-                                  "code": code_version()}, indent=2))
+                                  "code": code}, indent=2))
     options = " ".join(f"-var {name} {value}" for name, value in prepared["variables"].items())
     write_text_atomic(out_dir / "deck.vars", options + "\n")
-    return prepared
+    return {**prepared, "code": code}
+
+
+@functools.lru_cache(maxsize=None)
+def expected_version(case: HeapCase) -> dict:
+    """The code version of the run that this code would prepare for `case` (prepared in a
+    temporary folder): what a study compares its replicas' recorded versions with."""
+    with tempfile.TemporaryDirectory(prefix="flexchain-identity-") as folder:
+        return create_run_folder(case, Path(folder) / "run")["code"]
 
 
 def _check_same_case(stored: dict, case: HeapCase, out_dir: Path):
@@ -109,12 +122,16 @@ def _check_same_code(recorded, code: dict, out_dir: Path, what: str, allow_mixed
                     "--force), or give --allow-mixed to continue it anyway")
 
 
-def _resume_point(case: HeapCase, out_dir: Path, code: dict, allow_mixed: bool):
+def _resume_point(case: HeapCase, out_dir: Path, allow_mixed: bool):
     """The stored preparation, the deck variables that continue `out_dir` from its best
-    readable restart (none: from the start) and the code version that prepared it."""
+    readable restart (none: from the start) and the code version of the continued run: the
+    folder's, if this code (its decks and binary, on the folder's prepared files) makes the
+    same run, else MIXED (with allow_mixed; refused without)."""
     stored = json.loads((out_dir / "case.json").read_text())
     _check_same_case(stored["case"], case, out_dir)
-    _check_same_code(stored.get("code"), code, out_dir, "prepared", allow_mixed)
+    prepared = stored["prepared"]
+    now = code_version(out_dir, deck_of(case), prepared["variables"])
+    _check_same_code(stored.get("code"), now, out_dir, "prepared", allow_mixed)
     start = {}
     for phase, restart in resume_points(out_dir, case.protocol):
         if readable_restart(out_dir, restart):
@@ -122,43 +139,43 @@ def _resume_point(case: HeapCase, out_dir: Path, code: dict, allow_mixed: bool):
                      "restart_in": restart.relative_to(out_dir)}
             break
         print(f"flexchain heap: skipped {restart}: LIGGGHTS cannot read it", file=sys.stderr)
-    return stored["prepared"], start, stored.get("code")
+    return prepared, start, now if same_version(stored.get("code"), now) else dict(MIXED)
 
 
 def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False,
              allow_mixed=False) -> dict:
     """Build, run and measure one case in `out_dir`; returns the summary (also summary.json).
     With resume, a complete case returns its summary and a started one continues from its
-    last restart; a folder that another code version made or prepared is refused unless
-    allow_mixed (its summary's code is then provenance.MIXED). The run holds the folder's
-    run.lock: a folder that another run holds is refused."""
+    last restart; a folder whose run this code would not make the same way (its run or
+    measure identity differs, provenance.py) is refused unless allow_mixed (its summary's code
+    is then provenance.MIXED). The run holds the folder's run.lock: a folder that another run
+    holds is refused."""
     out_dir = Path(out_dir)
     if force and resume:
         raise UserError("--force and --resume exclude each other")
-    code = code_version()
     if resume and (out_dir / "summary.json").is_file():
         summary = json.loads((out_dir / "summary.json").read_text())
         _check_same_case(summary["inputs"], case, out_dir)
-        _check_same_code(summary.get("code"), code, out_dir, "made", allow_mixed)
+        now = code_version(out_dir, deck_of(case), summary["inputs"].get("variables", {}))
+        _check_same_code(summary.get("code"), now, out_dir, "made", allow_mixed)
         return summary
     if out_dir.exists() and not (force or resume):
         raise _exists(out_dir)
     resume = resume and out_dir.exists()
     with RunLock(out_dir):
-        return _run_heap(case, out_dir, nprocs, force, resume, code, allow_mixed)
+        return _run_heap(case, out_dir, nprocs, force, resume, allow_mixed)
 
 
-def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, code, allow_mixed) -> dict:
+def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed) -> dict:
     started = time.monotonic()
     if resume and (out_dir / "case.json").is_file():
-        prepared, start, prepared_by = _resume_point(case, out_dir, code, allow_mixed)
-        code = combined([prepared_by, code])
+        prepared, start, code = _resume_point(case, out_dir, allow_mixed)
         log_name = next_log_name(out_dir)
     elif resume and out_dir.exists():
         raise UserError(f"{out_dir} has no case.json: it is not a heap run folder")
     else:
         prepared = create_run_folder(case, out_dir, force)
-        start, log_name = {}, "log.liggghts"
+        start, log_name, code = {}, "log.liggghts", prepared["code"]
 
     timings = {"build_chains_s": prepared["build_chains_s"]}
     t0 = time.monotonic()
@@ -187,9 +204,11 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, code, allow_
     measurement = analyse_dump(out_dir / "final.dump", out_dir, base_z=base_z,
                                settled_height=settled["settled_height_m"] if settled else None,
                                disk_radius=disk_radius, lost_below_z=lost_below_z)
+    measurement["mass_g"] = 1e3 * case.bead_mass
     if settled:
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)
         radius = float(prepared["variables"]["cylinder_radius"])
+        measurement["tube_diameter_m"] = 2 * radius
         measurement["settled_aspect_ratio"] = settled["settled_aspect_ratio"]
         measurement["settled_packing"] = (case.n_beads * bead_volume(bead_diameter())
                                           / (math.pi * radius**2 * settled["settled_height_m"]))

@@ -1,153 +1,181 @@
-"""The version of the code that makes a heap: its commit, whether the tree is clean, and a
-fingerprint of the files that make a heap.
+"""The version of the code that made a heap, from what the run consumes.
 
-The fingerprint decides "same code": the SHA-256 (its first 16 hex digits) over the paths and
-contents of
-- the decks and their include files: the files of inputs/ (not inputs/bench/, inputs/slurm/),
-- the styles and the fixes compiled into LIGGGHTS: src_plugin/ and patches/,
-- the modules of scripts/flexchain_tools/ that a heap run and its replica statistics import
-  (heap.py, replicas.py and what they import, found in their source),
-as they are in the working tree. In a git checkout the files are those git tracks or would add
-(ignored files, such as a log.liggghts written in inputs/, do not count); without git (a
-tarball) every file there, except Python's caches. A commit that changes only the docs, the
-tests or the other commands keeps the fingerprint.
-
-`clean` says that git sees no uncommitted change (modified or untracked) under inputs/,
-src_plugin/, patches/ and scripts/; without git it is false, as nothing vouches for the tree,
-and the commit is "unknown".
+A heap's `code` (case.json, summary.json, every results.csv row) has four fields:
+- `run_identity`: 16 hex digits of the SHA-256 over what determines the heap:
+  - the deck and every file it includes, the settings among them, with LIGGGHTS's comments and
+    blank lines left out (LIGGGHTS ignores them);
+  - the deck's variables (deck.vars), with the checkout's inputs/ folder written `inputs`;
+  - every file of the run folder that a variable names: the data file (without its title line,
+    which read_data skips) and the wall meshes;
+  - the model inside the LIGGGHTS binary: src_plugin/, patches/, CMakeLists.txt and cmake/
+    (which pins the LIGGGHTS source tarball by its SHA-256).
+- `measure_identity`: the measurement that turns final.dump into the row (measure/identity.py).
+- `commit` and `clean` (no uncommitted change under inputs/, src_plugin/, patches/, scripts/),
+  for the record only: two heaps are of one version when both identities agree, whatever the
+  commit. A refactor of the Python code that prepares the same files keeps the identities.
 """
-import ast
+import functools
 import hashlib
+import json
+import re
 import subprocess
 from pathlib import Path
 
-from flexchain_tools.core.checkout import REPO_ROOT
+from flexchain_tools.core.checkout import INPUTS, REPO_ROOT
+from flexchain_tools.measure.identity import measure_identity
 
-PACKAGE = "flexchain_tools"
-# The modules whose import closure is the Python code that makes a heap and its statistics.
-HEAP_MODULES = ("running.heap", "studies.replicas")
-# The folders whose files make a heap, beside the package's modules: (folder, with sub-folders).
-HEAP_FOLDERS = (("inputs", False), ("src_plugin", True), ("patches", True))
+IDENTITY_DIGITS = 16
+# The checkout's files that make the LIGGGHTS binary's model: (path, a folder taken whole).
+MODEL_SOURCES = (("src_plugin", True), ("patches", True), ("CMakeLists.txt", False),
+                 ("cmake", True))
 # Where an uncommitted change makes a tree unclean.
 CLEAN_PATHS = ("inputs", "src_plugin", "patches", "scripts")
-FINGERPRINT_DIGITS = 16
+IDENTITY_COLUMNS = ("run_identity", "measure_identity")
 # The columns of a results.csv row that name the code version of the row.
-CODE_COLUMNS = ("commit", "clean", "fingerprint")
+CODE_COLUMNS = ("commit", "clean", *IDENTITY_COLUMNS)
 UNKNOWN_COMMIT = "unknown"
-# The version of a record made by several versions (a replica set, a run resumed by another).
-MIXED = {"commit": "mixed", "clean": False, "fingerprint": "mixed"}
+# The version of a record made by runs of different versions (or of one that recorded none).
+MIXED = {"commit": "mixed", "clean": False, "run_identity": "mixed", "measure_identity": "mixed"}
+INCLUDE = re.compile(r"^\s*include\s+(\S+)", re.MULTILINE)
+VARIABLE = re.compile(r"\$\{(\w+)\}")
 
 
-def code_version(root=REPO_ROOT) -> dict:
-    """{"commit": HEAD's sha or "unknown", "clean": bool, "fingerprint": 16 hex digits} of the
-    checkout at `root`, see the module's doc."""
-    root = Path(root)
-    tracked = _git_files(root)
-    files = sorted(set(_folder_files(root, tracked)) | set(_module_files(root)))
-    digest = hashlib.sha256()
-    for path in files:
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
-        digest.update(hashlib.sha256(path.read_bytes()).digest())
-    if tracked is None:
-        commit, clean = UNKNOWN_COMMIT, False
-    else:
+def code_version(run_dir, deck, variables) -> dict:
+    """The code version of the run that `deck` makes in `run_dir` with `variables` (the deck's
+    -var values, as deck.vars holds them): see the module's doc."""
+    return {**checkout_state(), "run_identity": run_identity(run_dir, deck, variables),
+            "measure_identity": measure_identity()}
+
+
+def run_identity(run_dir, deck, variables, root=REPO_ROOT) -> str:
+    """The run identity (module's doc) of the run of `deck` in `run_dir` with `variables`, by
+    the decks and the binary's model of the checkout at `root`."""
+    run_dir, digest, inputs = Path(run_dir), hashlib.sha256(), Path(root) / "inputs"
+    for name, text in _deck_texts(Path(deck), variables):
+        _add(digest, f"deck {_portable(name, inputs)}", text.encode())
+    vars_text = json.dumps({k: _portable(str(v), inputs) for k, v in sorted(variables.items())})
+    _add(digest, "variables", vars_text.encode())
+    for name, value in sorted(variables.items()):
+        path = run_dir / str(value)
+        if not Path(str(value)).is_absolute() and path.is_file():
+            content = path.read_bytes()
+            if path.suffix == ".data":           # read_data skips the title line
+                content = content.split(b"\n", 1)[-1]
+            _add(digest, f"file {name}", content)
+    _add(digest, "model", model_identity(Path(root)).encode())
+    return digest.hexdigest()[:IDENTITY_DIGITS]
+
+
+def _add(digest, label: str, content: bytes):
+    digest.update(label.encode() + b"\0" + hashlib.sha256(content).digest())
+
+
+def _portable(value: str, inputs=INPUTS) -> str:
+    """A variable's value with the checkout's inputs/ folder written as `inputs`."""
+    return value.replace(str(inputs), "inputs")
+
+
+def _deck_texts(deck: Path, variables):
+    """(name, text without comments and blank lines) of the deck and of every file it includes,
+    in the order they are met; ${name} in an include's path takes the variable's value."""
+    seen, pending = [], [deck]
+    while pending:
+        path = pending.pop(0)
+        if path in seen:
+            continue
+        seen.append(path)
+        text = _commands(path.read_text())
+        yield str(path), text
+        for target in INCLUDE.findall(text):
+            target = VARIABLE.sub(lambda m: str(variables.get(m.group(1), m.group(0))), target)
+            pending.append(Path(target) if Path(target).is_absolute()
+                           else deck.parent / target)
+
+
+def _commands(text: str) -> str:
+    """A deck's lines without comments (a '#' outside quotes) and without blank lines."""
+    lines = (_without_comment(line).rstrip() for line in text.splitlines())
+    return "\n".join(line for line in lines if line.strip())
+
+
+def _without_comment(line: str) -> str:
+    quote = None
+    for i, char in enumerate(line):
+        if quote:
+            quote = None if char == quote else quote
+        elif char in "'\"":
+            quote = char
+        elif char == "#":
+            return line[:i]
+    return line
+
+
+@functools.lru_cache(maxsize=None)
+def model_identity(root=REPO_ROOT) -> str:
+    """16 hex digits of the SHA-256 over the files of MODEL_SOURCES (paths and contents)."""
+    root, digest = Path(root), hashlib.sha256()
+    for name, whole in MODEL_SOURCES:
+        top = root / name
+        files = sorted(p for p in top.rglob("*") if p.is_file()) if whole else [top]
+        for path in files:
+            if "__pycache__" not in path.parts:
+                _add(digest, path.relative_to(root).as_posix(), path.read_bytes())
+    return digest.hexdigest()[:IDENTITY_DIGITS]
+
+
+def checkout_state(root=REPO_ROOT) -> dict:
+    """{"commit": HEAD's sha or "unknown", "clean": bool} of the checkout at `root`; without
+    git (a tarball) the commit is unknown and the tree not clean, as nothing vouches for it."""
+    try:
+        top = _git(root, "rev-parse", "--show-toplevel").strip()
+        if Path(top).resolve() != Path(root).resolve():
+            raise ValueError(top)
         commit = _git(root, "rev-parse", "HEAD").strip()
         clean = _git(root, "status", "--porcelain", "--", *CLEAN_PATHS).strip() == ""
-    return {"commit": commit, "clean": clean,
-            "fingerprint": digest.hexdigest()[:FINGERPRINT_DIGITS]}
+    except (OSError, ValueError, subprocess.CalledProcessError):
+        return {"commit": UNKNOWN_COMMIT, "clean": False}
+    return {"commit": commit, "clean": clean}
 
 
-def _git(root: Path, *args) -> str:
+def _git(root, *args) -> str:
     return subprocess.run(["git", "-C", str(root), *args], check=True, capture_output=True,
                           text=True).stdout
 
 
-def _git_files(root: Path):
-    """The files git tracks or would add under root, as absolute paths; None if root is not
-    the top of a git work tree (or there is no git)."""
-    try:
-        top = _git(root, "rev-parse", "--show-toplevel").strip()
-        if Path(top).resolve() != root.resolve():
-            return None
-        listed = _git(root, "ls-files", "-z", "--cached", "--others", "--exclude-standard")
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return {root / name for name in listed.split("\0") if name}
-
-
-def _folder_files(root: Path, tracked):
-    for folder, deep in HEAP_FOLDERS:
-        base = root / folder
-        candidates = base.rglob("*") if deep else base.glob("*")
-        for path in candidates:
-            if not path.is_file():
-                continue
-            if tracked is None:
-                if "__pycache__" in path.parts or path.suffix == ".pyc":
-                    continue
-            elif path not in tracked:
-                continue
-            yield path
-
-
-def _module_files(root: Path):
-    """The .py files of the package's HEAP_MODULES and every package module they import (at
-    the top or inside a function), by dotted name below the package (running.heap)."""
-    package = root / "scripts" / PACKAGE
-    seen, pending = set(), list(HEAP_MODULES)
-    while pending:
-        name = pending.pop()
-        path = package / f"{name.replace('.', '/')}.py"
-        if name in seen or not path.is_file():
-            continue
-        seen.add(name)
-        pending += _imported_modules(path)
-    return [package / f"{name.replace('.', '/')}.py" for name in seen]
-
-
-def _imported_modules(path: Path) -> list:
-    """The package modules that `path` imports, as dotted names below the package; for
-    `from flexchain_tools.model import presets` both the sub-package and the module (only the
-    one that is a file counts)."""
-    names = []
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            parts = node.module.split(".")
-            if parts[0] == PACKAGE and len(parts) > 1:
-                below = ".".join(parts[1:])
-                names += [below] + [f"{below}.{a.name}" for a in node.names]
-        elif isinstance(node, ast.Import):
-            names += [a.name.split(".", 1)[1] for a in node.names
-                      if a.name.startswith(PACKAGE + ".")]
-    return names
-
-
 def same_version(a, b) -> bool:
-    """Whether two code versions (dicts of code_version, or None for none recorded) have the
-    same fingerprint. None is of no known version, so never the same."""
-    return bool(a and b and a.get("fingerprint") and a.get("fingerprint") == b.get("fingerprint"))
+    """Whether two code versions (dicts as code_version's, or None for none recorded) have the
+    same run and measure identities. None is of no known version, so never the same."""
+    return bool(a and b and all(a.get(k) and a.get(k) == b.get(k) for k in IDENTITY_COLUMNS))
 
 
-def combined(versions) -> dict:
-    """The version of a record made by `versions` (in order): the last one's commit, clean if
-    all are, when they share one fingerprint; MIXED when they do not (or one is not recorded);
-    None when none is recorded."""
+def set_version(versions) -> dict:
+    """The version of a replica set made by the runs of `versions` (in seed order): the last
+    one's commit, clean if all are, their shared measure identity, and as run identity a hash
+    over theirs; MIXED when one recorded none or their measure identities differ; None for no
+    runs."""
     versions = list(versions)
-    if not versions or all(v is None for v in versions):
+    if not versions:
         return None
-    if all(same_version(versions[0], v) for v in versions):
-        return {**versions[-1], "clean": all(v["clean"] for v in versions)}
-    return dict(MIXED)
+    if any(not (v and v.get("run_identity")) for v in versions) or \
+            len({v.get("measure_identity") for v in versions}) != 1:
+        return dict(MIXED)
+    runs = hashlib.sha256(" ".join(v["run_identity"] for v in versions).encode())
+    return {"commit": versions[-1]["commit"], "clean": all(v["clean"] for v in versions),
+            "run_identity": runs.hexdigest()[:IDENTITY_DIGITS],
+            "measure_identity": versions[0]["measure_identity"]}
 
 
 def describe(version) -> str:
-    """A version in words: 'fingerprint F (commit C, clean)', or 'no recorded version'."""
-    if not version or not version.get("fingerprint"):
+    """A version in words: 'run identity R, measure identity M (commit C, clean)', 'mixed
+    versions' or 'no recorded version'."""
+    if not version or not version.get("run_identity"):
         return "no recorded version"
-    if version["fingerprint"] == MIXED["fingerprint"]:
+    if version["run_identity"] == MIXED["run_identity"]:
         return "mixed versions"
     state = "clean" if version.get("clean") else "uncommitted changes"
-    return f"fingerprint {version['fingerprint']} (commit {str(version['commit'])[:12]}, {state})"
+    return (f"run identity {version['run_identity']}, measure identity "
+            f"{version.get('measure_identity')} (commit {str(version.get('commit'))[:12]}, "
+            f"{state})")
 
 
 def version_columns(version) -> dict:

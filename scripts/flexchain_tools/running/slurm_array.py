@@ -27,6 +27,24 @@ LIVE_STATES = {"PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "REQUEUED", "R
                "SUSPENDED", "STAGE_OUT", "SIGNALING"}
 
 
+# What sbatch and squeue print when no SLURM controller answers: no configuration found
+# (configless SLURM asks DNS for one), or a controller that cannot be reached.
+NO_CONTROLLER = ("Could not establish a configuration source", "Unable to contact slurm controller",
+                 "Unable to establish controller machine", "Connection refused",
+                 "Socket timed out", "Zero Bytes were transmitted")
+
+
+def slurm_error(tool: str, what: str, stderr: str) -> UserError:
+    """The UserError of a failed sbatch or squeue: one line saying that no controller answered,
+    and what to check, when that is the cause; else the tool's own message."""
+    message = " ".join(stderr.split())
+    if any(sign in message for sign in NO_CONTROLLER):
+        return UserError(f"no SLURM controller answered {tool} ({message[:120]}): check that "
+                         "slurmctld runs and that this machine's slurm.conf (or $SLURM_CONF) "
+                         "names it (`scontrol ping` tells), or leave out --slurm")
+    return UserError(f"{what}: {message}")
+
+
 def require_sbatch():
     if shutil.which("sbatch") is None or shutil.which("squeue") is None:
         raise UserError("--slurm needs SLURM's sbatch and squeue on the PATH: not found (run on "
@@ -39,11 +57,15 @@ def heap_options(case) -> list:
     options = ["--protocol", case.protocol, "--preset", case.preset.name,
                "--chain-length", str(case.chain_length), "--mu", repr(case.mu),
                "--seed", str(case.seed)]
-    if case.preset.n_beads != preset.beads(case.chain_length):
+    tube = case.tube_diameter is not None
+    if tube or case.preset.n_beads != preset.beads(case.chain_length):
         options += ["--beads", str(case.preset.n_beads)]
+    if tube:              # in a given tube the beads make the H/D
+        options += ["--tube-diameter", repr(float(f"{1e3 * case.tube_diameter:.12g}"))]
+    elif case.protocol == "lift":
+        options += ["--aspect-ratio", repr(case.aspect_ratio)]
     if case.protocol == "lift":
-        options += ["--aspect-ratio", repr(case.aspect_ratio),
-                    "--lift-speed", repr(case.preset.lift_speed)]
+        options += ["--lift-speed", repr(case.preset.lift_speed)]
     else:
         options += ["--base", case.base]
     # --kn also sets the time step: given as the preset's own k_n, the step is computed anew
@@ -120,7 +142,7 @@ class SlurmRunner:
         result = subprocess.run(command, capture_output=True, text=True,
                                 stdin=subprocess.DEVNULL)
         if result.returncode != 0:
-            raise UserError(f"sbatch refused the job array: {result.stderr.strip()}")
+            raise slurm_error("sbatch", "sbatch refused the job array", result.stderr)
         job = result.stdout.strip().split(";")[0]
         for k, task in enumerate(tasks):
             state[str(task.run_dir.resolve())] = {"job": job, "task": k,
@@ -135,7 +157,7 @@ class SlurmRunner:
         result = subprocess.run(["squeue", "--noheader", "--array", "--format=%F %K %T"],
                                 capture_output=True, text=True, stdin=subprocess.DEVNULL)
         if result.returncode != 0:
-            raise UserError(f"squeue failed: {result.stderr.strip()}")
+            raise slurm_error("squeue", "squeue failed", result.stderr)
         live = {}
         for line in result.stdout.splitlines():
             job, task, state = line.split()

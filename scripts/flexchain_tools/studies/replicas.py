@@ -20,7 +20,7 @@ from flexchain_tools.measure.repose import COLUMN, EDGE, LAYER, PARTIAL, PILE, R
 from flexchain_tools.model.heap_case import HeapCase, case_record
 from flexchain_tools.running.heap import run_heap
 from flexchain_tools.running.heap_runners import LocalRunner, Task
-from flexchain_tools.running.provenance import CODE_COLUMNS, combined, version_columns
+from flexchain_tools.running.provenance import CODE_COLUMNS, set_version, version_columns
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.
 RECORD_FIELDS = ("regime", "regime_reason", "angle_of_repose_deg", "angle_std_deg",
@@ -51,7 +51,7 @@ def replica_record(summary: dict, run_dir) -> dict:
 
 def record_version(record: dict):
     """The code version of a replica record, None if it has none."""
-    return ({name: record[name] for name in CODE_COLUMNS} if record.get("fingerprint")
+    return ({name: record.get(name) for name in CODE_COLUMNS} if record.get("run_identity")
             else None)
 
 
@@ -91,7 +91,7 @@ def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, 
     seed to the record of a replica whose folder is gone (e.g. from a study's results.csv). A
     replica that fails is listed under "failed"; summary.json is written only when none did.
     `runner` runs the replicas (default: one at a time on `nprocs` ranks). allow_mixed: as
-    heap.run_heap; the set's code is that of its replicas (provenance.combined)."""
+    heap.run_heap; the set's code is that of its replicas (provenance.set_version)."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not (force or resume):
         raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
@@ -150,7 +150,7 @@ def _replica_set_summary(case, out_dir, plan, ran, stream) -> dict:
         else:
             records.append(outcome)          # a record from the study's results
     result = {"case": case_record(case), "replicas": records, "failed": failed,
-              "aggregate": aggregate(records), "code": combined(map(record_version, records))}
+              "aggregate": aggregate(records), "code": set_version(map(record_version, records))}
     if not failed:
         write_text_atomic(out_dir / "summary.json", json.dumps(result, indent=2))
     return result

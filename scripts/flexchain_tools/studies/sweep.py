@@ -7,11 +7,13 @@ is complete in its folder, or listed in an earlier results.csv of the folder who
 gone (a study continued from its committed raw results), is not run again.
 
 Every row records the code version that made it (provenance.CODE_COLUMNS). A sweep refuses to
-keep replicas of another version (or of none recorded) beside those of its own, unless
-allow_mixed; the plots then draw the cases of other versions with open markers.
+keep replicas that this code would not make the same way (their run or measure identity is not
+that of the run this code prepares for their case and seed, or they record none), unless
+allow_mixed: the rows it keeps then get a CODE_NOTE, and the plots draw their cases open.
 """
 import math
 import numbers
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -20,27 +22,30 @@ from flexchain_tools.core.atomic import atomic_path
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.repose import PILE, REGIMES
 from flexchain_tools.measure.run_folder import load_results
-from flexchain_tools.model.heap_case import HeapCase, case_name
-from flexchain_tools.running.heap import recorded_version
+from flexchain_tools.model.heap_case import HeapCase, case_name, make_case
+from flexchain_tools.running.heap import expected_version, recorded_version
 from flexchain_tools.running.heap_runners import LocalRunner
-from flexchain_tools.running.provenance import (CODE_COLUMNS, code_version, describe, same_version,
+from flexchain_tools.running.provenance import (CODE_COLUMNS, MIXED, describe, same_version,
                                                 version_columns)
 from flexchain_tools.studies.replicas import (RECORD_FIELDS, record_version, replica_dir,
                                               replica_seeds, run_replica_sets)
 
 # The values that define a case in results.csv; the grid of a sweep varies some of them.
 GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_speed", "kn",
-                "aspect_ratio", "base"]
+                "aspect_ratio", "base", "tube_diameter_m"]
 RESULT_COLUMNS = GRID_COLUMNS + [
     "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
     "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
     "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
     "regime_reason", "run_dir", "error", *CODE_COLUMNS]
+# The note on a row that --allow-mixed kept beside rows of this code's version.
+CODE_NOTE = "made by another code version than its study's other rows (kept with --allow-mixed)"
 # Parameters the angle is plotted against when a sweep varies them, with their axis labels.
 PLOTTED = {"chain_length": "chain length M (beads)", "mu": "friction coefficient mu",
            "n_beads": "beads", "lift_speed": "lift speed (m/s)",
-           "kn": "contact stiffness k_n (N/m)", "aspect_ratio": "aspect ratio H/D (target)"}
+           "kn": "contact stiffness k_n (N/m)", "aspect_ratio": "aspect ratio H/D (target)",
+           "tube_diameter_m": "tube diameter D (m)"}
 
 
 def case_dir(out_dir, case: HeapCase) -> Path:
@@ -51,10 +56,11 @@ def grid_values(case: HeapCase) -> dict:
     return {"protocol": case.protocol, "preset": case.preset.name,
             "chain_length": case.chain_length, "mu": case.mu, "n_beads": case.n_beads,
             "lift_speed": case.preset.lift_speed, "kn": case.preset.kn,
-            "aspect_ratio": case.aspect_ratio, "base": case.base}
+            "aspect_ratio": case.aspect_ratio, "base": case.base,
+            "tube_diameter_m": case.tube_diameter}
 
 
-def _key(values: dict) -> tuple:
+def grid_key(values: dict) -> tuple:
     """The grid values as a comparable key (floats to 6 digits, a missing value as "")."""
     def text(v):
         if v is None or (isinstance(v, float) and math.isnan(v)):
@@ -80,65 +86,99 @@ def known_records(table: pd.DataFrame) -> dict:
                       angle_std_deg=_value(row["sector_std_deg"]),
                       **{name: _value(row.get(name)) for name in CODE_COLUMNS})
         record["clean"] = _flag(record["clean"])
-        known.setdefault(_key(row), {})[record["seed"]] = record
+        known.setdefault(grid_key(row), {})[record["seed"]] = record
     return known
 
 
-def check_one_version(cases, out_dir, replicas, known: dict, code: dict):
-    """Refuse (UserError) when the sweep would keep complete replicas that another code version
-    made, or that record none: in the run folders of its cases, in the rows of its cases whose
-    folders are gone, or in the rows of other cases that results.csv keeps. The error names
-    them by case and seed."""
-    found = {}
+def case_of_key(key: tuple, seed: int) -> HeapCase:
+    """The case of a grid key (grid_key of a results.csv row) and a seed."""
+    values = dict(zip(GRID_COLUMNS, key))
 
-    def note(label, seed, version):
-        if not same_version(version, code):
+    def number(name, kind=float):
+        return kind(float(values[name])) if values.get(name, "") != "" else None
+
+    diameter = number("tube_diameter_m")      # with a tube, the beads give the H/D
+    return make_case(values["protocol"], number("chain_length", int), number("mu"),
+                     values["preset"], seed=seed, beads=number("n_beads", int),
+                     lift_speed=number("lift_speed") if values["protocol"] == "lift" else None,
+                     kn=number("kn"), aspect_ratio=None if diameter else number("aspect_ratio"),
+                     base=values["base"] or None, tube_diameter=diameter)
+
+
+def other_versions(cases, out_dir, replicas, known: dict) -> dict:
+    """The complete replicas that the sweep would keep and that this code would not make the
+    same way: those whose recorded version (provenance) is not heap.expected_version of their
+    case and seed, or that record none. They are looked for in the run folders of `cases`, in
+    the rows of `cases` whose folders are gone, and in the rows of other cases that results.csv
+    keeps (`known`). Returns {(case label, version in words): [seeds]} and the set of their
+    (grid key, seed)."""
+    found, keys = {}, set()
+
+    def note(label, key, seed, version, case=None):
+        try:
+            expected = expected_version(case or case_of_key(key, seed))
+        except UserError:                    # a row of a case that this code no longer makes
+            expected = None
+        if not same_version(version, expected):
             found.setdefault((label, describe(version)), []).append(int(seed))
+            keys.add((key, int(seed)))
 
     grid = set()
     for case in cases:
-        key = _key(grid_values(case))
+        key = grid_key(grid_values(case))
         grid.add(key)
         for seed in replica_seeds(case, replicas):
             run_dir = replica_dir(case_dir(out_dir, case), seed)
             if run_dir.exists():
-                note(case_name(case), seed, recorded_version(run_dir))
+                note(case_name(case), key, seed, recorded_version(run_dir),
+                     replace(case, seed=seed))
             elif seed in known.get(key, {}):
-                note(case_name(case), seed, record_version(known[key][seed]))
+                note(case_name(case), key, seed, record_version(known[key][seed]),
+                     replace(case, seed=seed))
     for key, records in known.items():
         if key not in grid:
             for seed, record in records.items():
-                note(Path(record["run_dir"]).parent.name, seed, record_version(record))
-    if found:
-        listed = "; ".join(f"{label} seed{'s' if len(seeds) > 1 else ''} "
-                           f"{', '.join(map(str, sorted(seeds)))} ({version})"
-                           for (label, version), seeds in sorted(found.items()))
-        raise UserError(f"{out_dir} holds replicas of another code version than this one "
-                        f"({describe(code)}): {listed}. Rerun them (remove their rows from "
-                        "results.csv and their run folders, or use another --out), or give "
-                        "--allow-mixed to keep them beside this version's")
+                note(Path(record["run_dir"]).parent.name, key, seed, record_version(record))
+    return found, keys
+
+
+def refuse_other_versions(found: dict, out_dir):
+    """The UserError of a sweep that holds replicas of other versions (other_versions), which
+    names them by case and seed."""
+    listed = "; ".join(f"{label} seed{'s' if len(seeds) > 1 else ''} "
+                       f"{', '.join(map(str, sorted(seeds)))} ({version})"
+                       for (label, version), seeds in sorted(found.items()))
+    raise UserError(f"{out_dir} holds replicas that this code would not make the same way "
+                    f"(another run or measure identity): {listed}. Rerun them (remove their "
+                    "rows from results.csv and their run folders, or use another --out), or "
+                    "give --allow-mixed to keep them beside this version's")
 
 
 def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
               allow_mixed=False) -> pd.DataFrame:
     """Run every replica of every case that is not complete yet, then collect the results.
     `runner` runs the heaps (heap_runners, slurm_array; default: one at a time on `nprocs`
-    ranks). Replicas of another code version are refused unless allow_mixed
-    (check_one_version)."""
+    ranks). Replicas of another code version are refused unless allow_mixed (other_versions);
+    then their rows get CODE_NOTE."""
     out_dir = Path(out_dir)
     previous = (known_records(load_results(out_dir)) if (out_dir / "results.csv").is_file()
                 else {})
-    if not allow_mixed:
-        check_one_version(cases, out_dir, replicas, previous, code_version())
-    sets = [(case, case_dir(out_dir, case), replicas, previous.get(_key(grid_values(case))))
+    found, mixed = other_versions(cases, out_dir, replicas, previous)
+    if found and not allow_mixed:
+        refuse_other_versions(found, out_dir)
+    sets = [(case, case_dir(out_dir, case), replicas, previous.get(grid_key(grid_values(case))))
             for case in cases]
     summaries = run_replica_sets(sets, runner or LocalRunner(1, nprocs), stream, allow_mixed)
     rows = []
     for case, (_, folder, _, _), summary in zip(cases, sets, summaries):
         grid = grid_values(case)
+        key = grid_key(grid)
+        kept_other = any((key, int(r["seed"])) in mixed for r in summary["replicas"])
         for record in summary["replicas"]:
             row = {**record, **grid, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
             row["angle_std_deg"] = None
+            if (key, int(record["seed"])) in mixed:
+                row["code_note"] = CODE_NOTE
             rows.append(row)
         for failure in summary["failed"]:
             rows.append({**grid, "row": "replica", "regime": "failed", **failure})
@@ -152,8 +192,10 @@ def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
                      "regime_reason": a["uncertainty_note"], "run_dir": str(folder),
                      "error": f"{len(summary['failed'])} replica(s) failed"
                               if summary["failed"] else None,
+                     "code_note": CODE_NOTE if kept_other else None,
                      **version_columns(summary["code"])})
-    return pd.DataFrame(rows, columns=RESULT_COLUMNS)
+    columns = RESULT_COLUMNS + (["code_note"] if mixed else [])
+    return pd.DataFrame(rows, columns=columns)
 
 
 def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
@@ -165,15 +207,15 @@ def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
     out_dir = Path(out_dir)
     if (out_dir / "results.csv").is_file():
         earlier = load_results(out_dir)
-        new_cases = {_key(row) for _, row in results.iterrows()}
-        kept = earlier[[_key(row) not in new_cases for _, row in earlier.iterrows()]]
+        new_cases = {grid_key(row) for _, row in results.iterrows()}
+        kept = earlier[[grid_key(row) not in new_cases for _, row in earlier.iterrows()]]
         if not kept.empty:
             extra = [c for c in kept.columns if c not in RESULT_COLUMNS]
             results = pd.concat([kept.reindex(columns=RESULT_COLUMNS + extra), results],
                                 ignore_index=True)
     with atomic_path(out_dir / "results.csv") as path:
         results.to_csv(path, index=False)
-    draw_sweep_plots(results, out_dir, code_version()["fingerprint"])
+    draw_sweep_plots(results, out_dir)
     return results
 
 
@@ -190,29 +232,26 @@ def varied_apart_from(results: pd.DataFrame, x: str) -> list:
             if c != x and results.groupby(x)[c].nunique(dropna=True).max() > 1]
 
 
-def of_other_versions(rows: pd.DataFrame, fingerprint) -> pd.Series:
-    """Which rows another code version made than `fingerprint` (None: no row is known to be
-    another's): those with another fingerprint or none, and those with a code_note (a note set
-    on committed rows that an earlier code made, see docs/validation.md)."""
-    other = pd.Series(False, index=rows.index)
-    if fingerprint is not None:
-        other |= rows["fingerprint"].ne(fingerprint) if "fingerprint" in rows else True
+def of_other_versions(rows: pd.DataFrame) -> pd.Series:
+    """Which rows are not known to be of their study's code version: those that record no run
+    identity (made before identities were recorded) and those with a code_note (an earlier
+    deck, or kept with --allow-mixed; see docs/validation.md)."""
+    if "run_identity" in rows:
+        other = rows["run_identity"].isna() | rows["run_identity"].eq(MIXED["run_identity"])
+    else:
+        other = pd.Series(True, index=rows.index)
     if "code_note" in rows:
         other |= rows["code_note"].fillna("").astype(str).str.strip() != ""
     return other
 
 
-def draw_sweep_plots(results: pd.DataFrame, out_dir, fingerprint=None) -> list:
+def draw_sweep_plots(results: pd.DataFrame, out_dir) -> list:
     """repose_vs_M.png (always), and repose_vs_<parameter>.png for each other parameter the
     sweep varies: the mean angle of each case that is a pile, +- its standard error over the
-    pile replicas, one curve per combination of the other varied parameters. Cases of another
-    code version than `fingerprint` (None: the fingerprint most of the cases have, if any) are
-    drawn open (of_other_versions). Returns the paths."""
+    pile replicas, one curve per combination of the other varied parameters. Cases not known
+    to be of the study's version (of_other_versions) are drawn open. Returns the paths."""
     aggregates = results[results["row"] == "aggregate"]
-    recorded = aggregates.get("fingerprint", pd.Series(dtype=object)).dropna()
-    if fingerprint is None and not recorded.empty:
-        fingerprint = recorded.mode().iloc[0]
-    aggregates = aggregates.assign(other_version=of_other_versions(aggregates, fingerprint))
+    aggregates = aggregates.assign(other_version=of_other_versions(aggregates))
     others = varied_apart_from(aggregates, "chain_length")
     paths = [_plot_angle_against(aggregates, "chain_length", Path(out_dir) / "repose_vs_M.png")]
     for column in others:
