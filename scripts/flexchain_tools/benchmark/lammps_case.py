@@ -33,6 +33,8 @@ from flexchain_tools.running.run_log import last_run_timing
 
 DECK = REPO_ROOT / "inputs" / "bench" / "in.bench_lammps"
 MODEL_DECK = REPO_ROOT / "inputs" / "bench" / "lammps_model.in"   # the styles, included by DECK
+# How the link and the flex stop are written: the deck that MODEL_DECK includes for each.
+LINK_DECKS = {"table": REPO_ROOT / "inputs" / "bench" / "lammps_links_table.in"}
 BOND_TABLE, BOND_KEYWORD = "link.table", "LINK"
 ANGLE_TABLE, ANGLE_KEYWORD = "flex.table", "FLEX"
 
@@ -170,19 +172,29 @@ def lammps_parameters(model: dict, mass: float) -> dict:
     }
 
 
-def model_variables(model: dict, directory) -> dict:
-    """The variables of lammps_model.in (styles and coefficients), its tables written into
-    `directory`."""
+def link_variables(model: dict, directory, links: str) -> dict:
+    """The link deck of `links` (a key of LINK_DECKS) and its variables; the tables are written
+    into `directory`."""
+    if links not in LINK_DECKS:
+        raise UserError(f"the LAMMPS links are one of {', '.join(LINK_DECKS)}, got {links!r}")
+    return {"links_file": str(LINK_DECKS[links]), **write_tables(model, directory)}
+
+
+def model_variables(model: dict, directory, links="table") -> dict:
+    """The variables of lammps_model.in (styles and coefficients) with the links `links`, any
+    tables written into `directory`."""
     variables = {"model_file": str(MODEL_DECK)}
-    variables.update(write_tables(model, directory))
+    variables.update(link_variables(model, directory, links))
     variables.update(lammps_parameters(model, bead_mass(model)))
     return variables
 
 
-def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1, 1)) -> dict:
-    """Write the tables into `run_dir` and return every deck variable of a run on the beads of
+def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1, 1),
+                   links="table") -> dict:
+    """Write any tables into `run_dir` and return every deck variable of a run on the beads of
     the data file `data` (from chain_builder.write_data_file) between the walls x, y = +-half_width
-    (a number, or (half_x, half_y)). grid: (px, py) of `processors px py 1`."""
+    (a number, or (half_x, half_y)). grid: (px, py) of `processors px py 1`; links: a key of
+    LINK_DECKS."""
     model = read_model_settings() if model is None else model
     data = Path(data)
     if not data.is_file():
@@ -190,25 +202,27 @@ def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1
     half_x, half_y = (half_width, half_width) if np.isscalar(half_width) else half_width
     variables = {"data": str(data.resolve()), "steps": int(steps), "warmup": int(warmup),
                  "half_x": half_x, "half_y": half_y, "px": grid[0], "py": grid[1]}
-    variables.update(model_variables(model, run_dir))
+    variables.update(model_variables(model, run_dir, links))
     return variables
 
 
-def bench_command(data, run_dir, nprocs, steps, warmup, half_width, model=None, grid=None):
-    """The command (a list, environment included) that runs the case in `run_dir`; the tables
+def bench_command(data, run_dir, nprocs, steps, warmup, half_width, model=None, grid=None,
+                  links="table"):
+    """The command (a list, environment included) that runs the case in `run_dir`; any tables
     are written there first. Its output (screen or run_dir/log.lammps) is for
     run_log.last_run_timing. grid defaults to (nprocs, 1): `processors nprocs 1 1`, as ours."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     variables = case_variables(data, run_dir, steps, warmup, half_width, model,
-                               grid or (nprocs, 1))
+                               grid or (nprocs, 1), links)
     return lammps_command(DECK, nprocs, variables, log_file="log.lammps")
 
 
 def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=None, grid=None,
-                    timeout=None) -> dict:
+                    timeout=None, links="table") -> dict:
     """Write `chain_set` (built in a Box, whose side walls are used) into `out_dir` and run the
-    case there on `nprocs` ranks: `run warmup`, then the measured `run steps`.
+    case there on `nprocs` ranks with the links `links` (a key of LINK_DECKS): `run warmup`,
+    then the measured `run steps`.
     Returns {log, timing (run_log.last_run_timing), lammps_version, variables}."""
     model = read_model_settings() if model is None else model
     if not isinstance(chain_set.container, Box):
@@ -225,7 +239,7 @@ def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=N
     write_data_file(chain_set, data)
     half_width = (chain_set.container.lx / 2, chain_set.container.ly / 2)
     variables = case_variables(data, out_dir, steps, warmup, half_width, model,
-                               grid or (nprocs, 1))
+                               grid or (nprocs, 1), links)
     log = out_dir / "log.lammps"
     run_lammps(DECK, out_dir, nprocs=nprocs, variables=variables, log_file=log.name,
                timeout=timeout)
