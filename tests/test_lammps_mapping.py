@@ -1,4 +1,4 @@
-"""The benchmark's LAMMPS case against the seed's equations, number by number.
+"""The benchmark's LAMMPS cases against the seed's equations, number by number.
 
 Each deck reads a few beads written by chain_builder.write_data_file, includes the benchmark's own
 styles and coefficients (inputs/bench/lammps_model.in with lammps_case.model_variables, the seed's
@@ -6,7 +6,9 @@ values of inputs/model.settings) and holds the beads at fixed positions (no time
 `run N` only advances the contact history). Forces and torques are dumped at full precision and
 compared with independent references of the seed's equations: contact_reference.py (eqs. 9-14),
 chain_reference.py (eq. 15), flex_reference.py (eqs. 16-25). Where LAMMPS cannot express the seed
-exactly, the test pins the documented difference (docs/lammps-mapping.md).
+exactly, the test pins the documented difference (docs/lammps-mapping.md). The lepton case's
+links (lammps_lepton) are checked against their documented energies, written here in numpy and
+differentiated numerically, and against the seed's forces on either side of their switches.
 
 LAMMPS runs from .venv-lammps (created on first use, see lammps_env).
 """
@@ -18,7 +20,7 @@ import pytest
 import flex_reference
 from chain_reference import LinkCoeffs, link_force
 from contact_reference import Bead, Material, contact_mass, contact_series, normal_force
-from flexchain_tools.benchmark import lammps_case, lammps_env
+from flexchain_tools.benchmark import lammps_case, lammps_env, lammps_lepton
 from flexchain_tools.measure.dump import read_snapshots
 from flexchain_tools.model.chain_builder import Box, ChainSet, build_chains, write_data_file
 from flexchain_tools.model.model_settings import read_model_settings
@@ -57,10 +59,12 @@ def chain_set(positions):
                     container=Box(0.04, 0.04, 0.04), fill_height=0.0, packing=0.0, seed=0)
 
 
-def run_fixed(tmp_path, positions, nsteps=0, commands=""):
-    """Run the beads at fixed positions for `nsteps`; return {step: frame by id}."""
+def run_fixed(tmp_path, positions, nsteps=0, commands="", links="table"):
+    """Run the beads at fixed positions for `nsteps` with the links `links` (table or lepton);
+    return {step: frame by id}."""
     write_data_file(chain_set(positions), tmp_path / "beads.data")
-    variables = {"data": tmp_path / "beads.data", **lammps_case.model_variables(MODEL, tmp_path)}
+    variables = {"data": tmp_path / "beads.data",
+                 **lammps_case.model_variables(MODEL, tmp_path, links)}
     (tmp_path / "in.deck").write_text(HEADER + commands + DUMP + f"run {nsteps}\n")
     lammps_env.run_lammps(tmp_path / "in.deck", tmp_path, variables=variables, timeout=120)
     return read_snapshots(tmp_path / "dump.forces")
@@ -262,16 +266,172 @@ def test_angle_table_constant_stiffness_against_the_seeds_split(tmp_path):
     assert ratios[:3] == pytest.approx([1.0] * 3, rel=1e-9)
 
 
+# --- the lepton case's tether and flex lock ---------------------------------------------------
+
+# The energies of docs/lammps-mapping.md ("The lepton case"), written here from the formulas,
+# not from their Lepton text; the switch's width and offset are the case's parameters.
+W_LINK = lammps_lepton.SWITCH_WIDTH * L0                                    # m
+W_FLEX = lammps_lepton.SWITCH_WIDTH * math.radians(180.0 - MODEL["theta0"])  # rad
+N_OFF = lammps_lepton.SWITCH_OFFSET
+K_FLEX = MODEL["k_theta"] * R_REF / 2       # the table's moment stiffness k_theta*L_ref
+
+
+def softplus(u):
+    return np.logaddexp(0.0, u)
+
+
+def tether_energy(gap):
+    return (0.5 * MODEL["k_nt2"] * (W_LINK * softplus((gap - L0) / W_LINK - N_OFF))**2
+            + 0.5 * MODEL["k_c"] * (W_LINK * softplus(-gap / W_LINK - N_OFF))**2)
+
+
+def flex_lock_energy(x1, x0, x2):
+    closing = math.radians(MODEL["theta0"]) - flex_reference.flex_angle(x1, x0, x2)
+    return 0.5 * K_FLEX * (W_FLEX * softplus(closing / W_FLEX - N_OFF))**2
+
+
+def chain_energy(x):
+    """The lepton links and flex lock of one chain of three beads x (3, 3)."""
+    gaps = [np.linalg.norm(x[1] - x[0]) - D0, np.linalg.norm(x[2] - x[1]) - D0]
+    return sum(tether_energy(g) for g in gaps) + flex_lock_energy(x[0], x[1], x[2])
+
+
+def numerical_forces(energy, x, h):
+    """-grad energy(x) by the five-point central difference in each coordinate. The step h (m) is
+    taken as the nearest power of two, so that x +- h and x +- 2h are exact: a step of 1e-10 m
+    on a coordinate of 1e-2 m would otherwise be rounded by 1e-8 of itself."""
+    h = 2.0 ** round(math.log2(h))
+    forces = np.zeros_like(x)
+    for index in np.ndindex(x.shape):
+        def shifted(k):
+            y = x.copy()
+            y[index] += k * h
+            return energy(y)
+        forces[index] = -(8 * (shifted(1) - shifted(-1)) - (shifted(2) - shifted(-2))) / (12 * h)
+    return forces
+
+
+# The difference steps, a hundredth of a switch's width (for the lock: of an outer bead's move
+# across it, w_t*|r|): the truncation error (h/w)^4 stays below the rounding of the gaps and
+# angles from the positions (~1e-18 m, i.e. a relative 1e-8 of the force at this h).
+H_LINK = 1e-2 * W_LINK
+H_FLEX = 1e-2 * W_FLEX * R_REF
+
+
+def tether_pull(gap):
+    """The tether's force along the link (> 0 pushes apart), from its energy: -dE/dgap."""
+    return numerical_forces(lambda g: tether_energy(g[0]), np.array([gap]), H_LINK)[0]
+
+
+def assert_bead_forces_close(got, expected, rtol, atol):
+    """Each bead's force vector within rtol of the expected one's size (+ atol, N)."""
+    error = np.linalg.norm(got - expected, axis=1)
+    assert np.all(error <= rtol * np.linalg.norm(expected, axis=1) + atol), (got, expected)
+
+
+def bent_chain(k, ra, rb, theta=170.0):
+    """Three beads, links ra and rb (m) at the angle theta (deg), 6 mm from the next chain."""
+    start = np.array([-0.01, -0.015 + 0.006 * k, 0.01])
+    second = start + [ra, 0.0, 0.0]
+    t = math.radians(180.0 - theta)
+    return [start, second, second + rb * np.array([math.cos(t), math.sin(t), 0.0])]
+
+
+# gaps (m) on both sides of the tether's switches: its centre l0 + n*w beyond the free range,
+# -n*w at contact; the free range's middle and ends
+LOCK = L0 + N_OFF * W_LINK
+TOUCH = -N_OFF * W_LINK
+TETHER_GAPS = [(0.5 * L0, L0), (LOCK - 3 * W_LINK, LOCK - W_LINK), (LOCK, LOCK + W_LINK),
+               (LOCK + 3 * W_LINK, LOCK + 20 * W_LINK), (0.0, TOUCH + 3 * W_LINK),
+               (TOUCH, TOUCH - 3 * W_LINK)]
+
+
+def test_lepton_tether_is_its_energy_and_the_seeds_lock_moved_beyond_l0(tmp_path):
+    """bond_style lepton with lammps_lepton's tether: LAMMPS's forces are -grad of the documented
+    energy on both sides of both switches. Against eq. 15: no force in the free range (the seed's
+    soft k_nt1 pull left out) and below k_nt1*l0 at its ends; beyond the switch the seed's force
+    minus k_nt2*n*w + k_nt1*l0: the lock engages n*w = 60 nm beyond l0."""
+    chains = [bent_chain(k, D0 + ga, D0 + gb) for k, (ga, gb) in enumerate(TETHER_GAPS)]
+    frame = run_fixed(tmp_path, chains, links="lepton")[0]
+
+    pulls = {}
+    for k, (ga, gb) in enumerate(TETHER_GAPS):
+        x = np.array(chains[k])
+        got = np.array([vec(frame, 3 * k + i + 1, "f") for i in range(3)])
+        assert_bead_forces_close(got, numerical_forces(chain_energy, x, H_LINK), rtol=1e-7,
+                                 atol=1e-12)
+        # an end bead feels its link only (170 deg: the lock is 30 deg away, exactly 0)
+        pulls[ga] = got[0] @ unit(x[0] - x[1])
+        pulls[gb] = got[2] @ unit(x[2] - x[1])
+    for gap, pull in pulls.items():
+        assert pull == pytest.approx(tether_pull(gap), rel=1e-8, abs=1e-12), gap
+    seed = {gap: float(link_force(gap, LINK)) for gap in pulls}
+    assert pulls[0.5 * L0] == 0.0 > seed[0.5 * L0]                   # free; the seed pulls 5e-6 N
+    assert abs(pulls[L0]) < abs(seed[L0]) == pytest.approx(MODEL["k_nt1"] * L0)
+    assert abs(pulls[0.0]) < MODEL["k_nt1"] * L0 and seed[0.0] == 0.0
+    shift = MODEL["k_nt2"] * N_OFF * W_LINK + MODEL["k_nt1"] * L0    # 0.06 N
+    far = LOCK + 20 * W_LINK
+    assert pulls[far] == pytest.approx(seed[far] + shift, rel=1e-8)
+    # the documented pulls: 0.35*k*w (3.5e-3 N) at the switch's centre, 6.1e-8 N at gap l0
+    assert -pulls[LOCK] == pytest.approx(0.5 * math.log(2) * MODEL["k_nt2"] * W_LINK, rel=1e-8)
+    assert -pulls[L0] == pytest.approx(6.1e-8, rel=0.01)
+    assert pulls[TOUCH] == pytest.approx(0.5 * math.log(2) * MODEL["k_c"] * W_LINK, rel=1e-8)
+
+
+# angles (deg) on both sides of the lock's switch (centre theta0 - n*w_t) and links (m)
+SWITCH_DEG = MODEL["theta0"] - math.degrees(N_OFF * W_FLEX)
+LOCK_ROWS = [(175.0, R_REF, R_REF), (150.0, R_REF, R_REF), (MODEL["theta0"], R_REF, R_REF)]
+LOCK_ROWS += [(SWITCH_DEG + math.degrees(k * W_FLEX), R_REF, R_REF) for k in (3, 1, 0, -1, -3)]
+LOCK_ROWS += [(130.0, R_REF, R_REF), (100.0, R_REF, R_REF), (130.0, 2.0e-3, 3.0e-3)]
+
+
+def test_lepton_flex_lock_is_its_energy_and_the_tables_stop_moved_below_theta0(tmp_path):
+    """angle_style lepton with lammps_lepton's flex lock: LAMMPS's forces are -grad of the
+    documented energy (tethers included) on both sides of the switch. Against eqs. 16-25: no
+    force above theta0 and ~0 at it; well below, the seed's forces times L_ref/L (the table's
+    constant stiffness) times (dtheta - n*w_t)/dtheta: the stop engages n*w_t = 0.0024 deg
+    below."""
+    rng = np.random.default_rng(7)
+    chains = []
+    for k, (theta, l1, l2) in enumerate(LOCK_ROWS):
+        centre = np.array([-0.015 + 0.01 * (k % 4), -0.015 + 0.01 * (k // 4), 0.01])
+        r1, r2 = flex_reference.triplet(theta, l1, l2, flex_reference.random_orientation(rng))
+        chains.append([centre + r1, centre, centre + r2])
+    frame = run_fixed(tmp_path, chains, links="lepton")[0]
+
+    for k, (theta, l1, l2) in enumerate(LOCK_ROWS):
+        x = np.array(chains[k])
+        got = np.array([vec(frame, 3 * k + i + 1, "f") for i in range(3)])
+        assert_bead_forces_close(got, numerical_forces(chain_energy, x, H_FLEX), rtol=1e-7,
+                                 atol=1e-12)
+        lock = got - numerical_forces(lambda y: chain_energy(y) - flex_lock_energy(*y), x, H_LINK)
+        closing = math.radians(MODEL["theta0"] - theta)
+        seed = np.array(flex_reference.flex_forces(x[0], x[1], x[2], MODEL["k_theta"],
+                                                   MODEL["theta0"]))
+        if theta > MODEL["theta0"]:
+            assert np.abs(lock).max() < 1e-100 and np.abs(seed).max() == 0.0
+        elif theta == MODEL["theta0"]:   # the switch's tail: 2.1e-10 N on an outer bead
+            tail = K_FLEX * W_FLEX * softplus(-N_OFF) / (1 + math.exp(N_OFF)) / l1
+            assert np.linalg.norm(lock[0]) == pytest.approx(tail, rel=1e-6)
+            assert tail == pytest.approx(2.1e-10, rel=0.02) and np.abs(seed).max() < 1e-13
+        elif closing > 20 * W_FLEX:
+            scale = (R_REF / 2) / (l1 * l2 / (l1 + l2)) * (closing - N_OFF * W_FLEX) / closing
+            np.testing.assert_allclose(lock, scale * seed, rtol=1e-7, atol=1e-12)
+    # the documented factor at 130 deg between links of 2.5 mm: 0.99976
+    assert (10 - math.degrees(N_OFF * W_FLEX)) / 10 == pytest.approx(0.99976, abs=5e-6)
+
+
 # --- the benchmark deck -----------------------------------------------------------------------
 
-def test_bench_deck_on_one_and_two_ranks(tmp_path):
-    """inputs/bench/in.bench_lammps on a small packing: both runs finish, the timing of the
-    second is parsed, and 1 and 2 ranks (processors 2 1 1) agree."""
+@pytest.mark.parametrize("links", sorted(lammps_case.LINK_DECKS))
+def test_bench_deck_on_one_and_two_ranks(tmp_path, links):
+    """inputs/bench/in.bench_lammps on a small packing, with either links: both runs finish, the
+    timing of the second is parsed, and 1 and 2 ranks (processors 2 1 1) agree."""
     chains = build_chains(n_chains=10, chain_length=24, container=Box(0.02, 0.02, 0.08), seed=3)
     kinetic = {}
     for nprocs in (1, 2):
         result = lammps_case.run_lammps_case(chains, tmp_path / f"np{nprocs}", nprocs,
-                                             steps=300, warmup=100, timeout=120)
+                                             steps=300, warmup=100, timeout=120, links=links)
         timing = result["timing"]
         assert (timing["steps"], timing["atoms"], timing["nprocs"]) == (300, 240, nprocs)
         assert timing["loop_time"] > 0 and set(timing["breakdown"]) == {

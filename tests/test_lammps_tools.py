@@ -1,11 +1,12 @@
-"""The tools around the LAMMPS case: tables, parameters, environment, errors (its output is read
-by run_log: tests/test_run_log.py)."""
+"""The tools around the LAMMPS cases: tables, Lepton expressions, parameters, environment, errors
+(their output is read by run_log: tests/test_run_log.py)."""
 import numpy as np
 import pytest
 
-from flexchain_tools.benchmark import lammps_case, lammps_env
+from flexchain_tools.benchmark import lammps_case, lammps_env, lammps_lepton
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.model_settings import read_model_settings
+from flexchain_tools.running.liggghts import REPO_ROOT
 
 MODEL = read_model_settings()
 
@@ -98,3 +99,23 @@ def test_building_a_command_installs_nothing(tmp_path, monkeypatch):
     command = lammps_env.lammps_command("in.deck", nprocs=2, variables={"steps": 10})
     assert command[-4:] == ["-nocite", "-var", "steps", "10"]
     assert str(tmp_path / "venv" / "bin" / "mpirun") in command
+
+
+def test_lepton_links_need_a_free_range_and_a_known_style(tmp_path):
+    with pytest.raises(UserError, match="needs l0 > 0, got l0 = 0.0"):
+        lammps_lepton.tether_expression(dict(MODEL, l0=0.0))
+    with pytest.raises(UserError, match=r"needs theta0 in \(0, 180\) degrees, got 180.0"):
+        lammps_lepton.flex_lock_expression(dict(MODEL, theta0=180.0), 0.0125)
+    with pytest.raises(UserError, match="the LAMMPS links are one of table, lepton, got 'spline'"):
+        lammps_case.model_variables(MODEL, tmp_path, links="spline")
+
+
+def test_lepton_commands_are_the_documented_ones():
+    """LAMMPS reads each expression as one word (no whitespace), and docs/lammps-mapping.md
+    shows the commands that the case runs with the model's values."""
+    tether = lammps_lepton.tether_expression(MODEL)
+    lock = lammps_lepton.flex_lock_expression(MODEL, lammps_case.flex_stiffness(MODEL))
+    assert not any(character.isspace() for character in tether + lock)
+    doc = (REPO_ROOT / "docs" / "lammps-mapping.md").read_text()
+    assert f"bond_coeff 1 {MODEL['d0']!r} {tether}\n" in doc
+    assert f"angle_coeff 1 {MODEL['theta0']!r} {lock}\n" in doc

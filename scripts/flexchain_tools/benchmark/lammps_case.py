@@ -3,8 +3,11 @@
 The model (docs/model.md; values in inputs/model.settings) maps onto
   contacts   pair_style granular hooke + damping velocity + tangential linear_history +
              rolling sds + limit_damping, the walls fix wall/gran granular with the same models
-  link       bond_style table linear (eq. 15's three linear branches, exact)
-  flex stop  angle_style table linear (a constant stiffness: the model's split is r-dependent)
+  link       bond_style table linear (eq. 15's three linear branches, exact), or (links
+             "lepton", the bench case lammps-lepton) bond_style lepton, a smoothly switched
+             tether (lammps_lepton)
+  flex stop  angle_style table linear (a constant stiffness: the model's split is r-dependent),
+             or angle_style lepton, a smoothly switched lock of the same stiffness
 docs/lammps-mapping.md gives every parameter's mapping and where it is not exact.
 
 The data file is chain_builder's: LAMMPS's `atom_style hybrid sphere angle` reads the Atoms
@@ -23,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexchain_tools.benchmark import lammps_lepton
 from flexchain_tools.benchmark.lammps_env import lammps_command, lammps_version, run_lammps
 from flexchain_tools.core.atomic import atomic_path
 from flexchain_tools.core.errors import UserError
@@ -34,7 +38,8 @@ from flexchain_tools.running.run_log import last_run_timing
 DECK = REPO_ROOT / "inputs" / "bench" / "in.bench_lammps"
 MODEL_DECK = REPO_ROOT / "inputs" / "bench" / "lammps_model.in"   # the styles, included by DECK
 # How the link and the flex stop are written: the deck that MODEL_DECK includes for each.
-LINK_DECKS = {"table": REPO_ROOT / "inputs" / "bench" / "lammps_links_table.in"}
+LINK_DECKS = {"table": REPO_ROOT / "inputs" / "bench" / "lammps_links_table.in",
+              "lepton": REPO_ROOT / "inputs" / "bench" / "lammps_links_lepton.in"}
 BOND_TABLE, BOND_KEYWORD = "link.table", "LINK"
 ANGLE_TABLE, ANGLE_KEYWORD = "flex.table", "FLEX"
 
@@ -166,18 +171,23 @@ def lammps_parameters(model: dict, mass: float) -> dict:
         # With newton_bond on a link is computed by the owner of one bead and an angle by the
         # owner of its centre, so the partners (one link away) must be ghosts when the lists are
         # built; they stay ghosts until the next build, so no skin is needed. The longest link
-        # allowed is the table's end (beyond it LAMMPS stops). LAMMPS takes the larger of this
-        # and its contact cutoff 2R + skin.
+        # allowed is the table's end (beyond it LAMMPS stops), chain/link's stretch warning; the
+        # lepton tether has no end and keeps it (a longer link across ranks then stops LAMMPS:
+        # "Bond atoms missing"). LAMMPS takes the larger of this and its contact cutoff 2R + skin.
         "comm_cutoff": float(link_grid(model)[-1]),
     }
 
 
 def link_variables(model: dict, directory, links: str) -> dict:
-    """The link deck of `links` (a key of LINK_DECKS) and its variables; the tables are written
-    into `directory`."""
+    """The link deck of `links` (a key of LINK_DECKS) and its variables: the tables (written
+    into `directory`), or the Lepton energies (lammps_lepton)."""
     if links not in LINK_DECKS:
         raise UserError(f"the LAMMPS links are one of {', '.join(LINK_DECKS)}, got {links!r}")
-    return {"links_file": str(LINK_DECKS[links]), **write_tables(model, directory)}
+    if links == "table":
+        variables = write_tables(model, directory)
+    else:
+        variables = lammps_lepton.lepton_variables(model, flex_stiffness(model))
+    return {"links_file": str(LINK_DECKS[links]), **variables}
 
 
 def model_variables(model: dict, directory, links="table") -> dict:
@@ -232,7 +242,7 @@ def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=N
             and math.isclose(chain_set.density, model["density"])):
         raise UserError(f"the chains' beads (d = {chain_set.diameter} m, density "
                         f"{chain_set.density}) differ from the model's (d0 = {model['d0']} m, "
-                        f"density {model['density']}): the tables and dashpots are the model's")
+                        f"density {model['density']}): the links and dashpots are the model's")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     data = out_dir / "chains.data"
