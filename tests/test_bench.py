@@ -8,8 +8,11 @@ import subprocess
 import pandas as pd
 import pytest
 
-from flexchain_tools.benchmark.bench import (BREAKDOWN, CASES, format_report, summary_table,
-                                             target_ratios, verdict)
+from flexchain_tools.benchmark.bench import (BREAKDOWN, CASES, LAMMPS_LINKS, Bench, BenchOptions,
+                                             format_report, summary_table, target_ratios,
+                                             verdict)
+from flexchain_tools.benchmark.bench_packing import Packing
+from flexchain_tools.model.chain_builder import Box, build_chains, write_data_file
 from flexchain_tools.running.liggghts import REPO_ROOT
 
 BEADS = 2000          # 83 chains of 24: 1992 beads
@@ -47,6 +50,7 @@ def test_every_case_ran_on_one_and_two_ranks_and_gave_numbers(smoke):
     # the chain cases spend time on links and angles, the unlinked ones do not
     bond = summary.set_index(["case", "np"])["bond_s"]
     assert bond["chains"].min() > 0 and bond["lammps"].min() > 0
+    assert bond["lammps-lepton"].min() > 0
     assert bond["unlinked"].max() < 0.1 * bond["chains"].min()
     # a rank of LIGGGHTS or LAMMPS holds more than the ~10 MB floor of the measuring process
     assert (summary["peak_rss_mb"] > 15).all()
@@ -58,6 +62,7 @@ def test_every_case_ran_on_one_and_two_ranks_and_gave_numbers(smoke):
     assert "22 Jul 2025" in report["versions"]["lammps"]
     names = {r["ratio"] for r in report["ratios"]}
     assert {"chains / unlinked throughput, np 1", "chains / lammps throughput, np 2",
+            "chains / lammps-lepton throughput, np 1", "chains / lammps-lepton throughput, np 2",
             "chains: np 2 / np 1 throughput"} <= names
     assert all(math.isfinite(r["value"]) and r["value"] > 0 for r in report["ratios"])
     # the printed table has a row per case and rank count, and the ratios with their targets
@@ -65,6 +70,7 @@ def test_every_case_ran_on_one_and_two_ranks_and_gave_numbers(smoke):
     for case in CASES:
         assert [case, "1"] in rows and [case, "2"] in rows, case
     assert "chains / lammps throughput, np 1:" in result.stdout and "target >= 1.5" in result.stdout
+    assert "chains / lammps-lepton throughput, np 2:" in result.stdout
 
 
 def test_the_packings_are_cached_and_a_used_folder_is_refused(smoke):
@@ -91,6 +97,31 @@ def test_the_packings_are_cached_and_a_used_folder_is_refused(smoke):
     assert refused.returncode == 2
     assert "already holds a benchmark; give a new --out" in refused.stderr
     assert (top / "out" / "bench.json").read_text() == before
+
+
+@pytest.mark.parametrize("case", sorted(LAMMPS_LINKS))
+def test_a_lammps_case_runs_and_reports_bead_steps_per_second(tmp_path, case):
+    """Each LAMMPS case (table and lepton links) through Bench on 240 beads of unsettled chains,
+    one short run on 1 rank: it finishes, its timing is read, and the summary and the printed
+    table carry its bead-steps/s (no timing is judged)."""
+    chains = build_chains(n_chains=10, chain_length=24, container=Box(0.02, 0.02, 0.08), seed=3)
+    (tmp_path / "packing").mkdir()
+    write_data_file(chains, tmp_path / "packing" / "packing.data")
+    packing = Packing(tmp_path / "packing", beads=240, chains=10, chain_length=24,
+                      half_width=0.01, height=0.08, kinetic_energy=0.0)
+    options = BenchOptions(steps=100, warmup=20, repeats=1, nprocs=(1,), cases=(case,))
+    bench = Bench({"chains": packing}, options, tmp_path / "out", log=lambda message: None)
+    bench.run()
+    (result,) = bench.results
+    assert (result.case, result.nprocs, result.atoms, result.steps) == (case, 1, 240, 100)
+    assert math.isfinite(result.bead_steps_per_second) and result.bead_steps_per_second > 0
+    assert result.breakdown["bond"] > 0          # the links and angles were computed
+    assert "22 Jul 2025" in bench.versions["lammps"]
+    report = bench.write("test")
+    (row,) = report["summary"]
+    assert row["bead_steps_per_s"] == pytest.approx(result.bead_steps_per_second)
+    (line,) = [line for line in format_report(report).splitlines() if line.startswith(case + " ")]
+    assert float(line.split()[4]) == pytest.approx(result.bead_steps_per_second, rel=1e-3)
 
 
 @pytest.mark.parametrize("args, message", [
@@ -121,6 +152,8 @@ MADE_UP = {
     ("stock", 2): ([9e6, 9e6, 9e6], [0.4, 0.4, 0.4]),           # 9e6, 0.4
     ("lammps", 1): ([4e6, 3e6, 5e6], [1.0, 1.0, 1.0]),          # 4e6
     ("lammps", 2): ([10e6, 10e6, 10e6], [1.0, 1.0, 1.0]),       # 10e6
+    ("lammps-lepton", 1): ([6e6, 4.5e6, 5e6], [1.2, 1.1, 1.0]), # 5e6
+    ("lammps-lepton", 2): ([6e6, 7e6, 8e6], [1.0, 1.0, 1.0]),   # 7e6
 }
 
 
@@ -144,7 +177,8 @@ def test_the_summary_holds_the_medians_in_case_order():
     medians = dict(zip(zip(summary["case"], summary["np"]), summary["bead_steps_per_s"]))
     assert medians == {("chains", 1): 7e6, ("chains", 2): 12e6, ("unlinked", 1): 7.5e6,
                        ("unlinked", 2): 14e6, ("stock", 1): 5e6, ("stock", 2): 9e6,
-                       ("lammps", 1): 4e6, ("lammps", 2): 10e6}
+                       ("lammps", 1): 4e6, ("lammps", 2): 10e6,
+                       ("lammps-lepton", 1): 5e6, ("lammps-lepton", 2): 7e6}
     # touching-pair steps per second of Pair time: 1500 pairs * 2000 steps / median Pair time
     contact = summary.set_index(["case", "np"])["contact_steps_per_pair_s"]
     assert contact[("chains", 1)] == pytest.approx(3e6)
@@ -164,10 +198,13 @@ def test_the_ratios_and_their_verdicts():
         "unlinked / stock contact throughput (per touching pair), np 2": (0.8, None),
         "chains / lammps throughput, np 1": (1.75, 1.5),
         "chains / lammps throughput, np 2": (1.2, 1.5),
+        "chains / lammps-lepton throughput, np 1": (1.4, 1.5),
+        "chains / lammps-lepton throughput, np 2": (12 / 7, 1.5),
         "chains: np 2 / np 1 throughput": (12 / 7, 1.7),
         "unlinked: np 2 / np 1 throughput": (14 / 7.5, None),
         "stock: np 2 / np 1 throughput": (1.8, None),
         "lammps: np 2 / np 1 throughput": (2.5, None),
+        "lammps-lepton: np 2 / np 1 throughput": (1.4, None),
     }
     assert ratios.keys() == expected.keys()
     for name, (value, target) in expected.items():
@@ -181,6 +218,10 @@ def test_the_ratios_and_their_verdicts():
     assert printed["chains / unlinked throughput, np 1"] == "0.933  (target >= 0.9: met)"
     assert printed["chains / unlinked throughput, np 2"] == "0.857  (target >= 0.9: NOT met)"
     assert printed["chains / lammps throughput, np 2"] == "1.200  (target >= 1.5: NOT met)"
+    # ours must beat both LAMMPS cases: each ratio is judged on its own
+    assert printed["chains / lammps throughput, np 1"] == "1.750  (target >= 1.5: met)"
+    assert printed["chains / lammps-lepton throughput, np 1"] == "1.400  (target >= 1.5: NOT met)"
+    assert printed["chains / lammps-lepton throughput, np 2"] == "1.714  (target >= 1.5: met)"
     assert printed["chains: np 2 / np 1 throughput"] == "1.714  (target >= 1.7: met)"
     assert printed["stock: np 2 / np 1 throughput"] == "1.800"
 
@@ -190,7 +231,7 @@ def test_a_ratio_at_its_target_is_met_and_a_missing_case_gives_no_ratio():
     assert verdict(1.4999, 1.5) == "  (target >= 1.5: NOT met)"
     assert verdict(0.1, None) == ""
     runs = made_up_runs()
-    summary = summary_table(runs[runs["case"] != "lammps"])
+    summary = summary_table(runs[~runs["case"].isin(LAMMPS_LINKS)])
     names = [r["ratio"] for r in target_ratios(summary, (1,), ("chains", "unlinked", "stock"))]
     assert names == ["chains / unlinked throughput, np 1",
                      "chains / stock contact throughput (per touching pair), np 1",

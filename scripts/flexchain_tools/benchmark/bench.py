@@ -7,10 +7,13 @@ every case instead of hitting one.
 Each run is its own process; its peak memory is the largest resident set of its ranks.
 
 Cases:
-  chains    flexchain: hooke/ratio + linear, chain/link, chain/flex, chains of M = 24
-  unlinked  as many beads without links (M = 1), settled on their own (see bench_packing)
-  stock     stock LIGGGHTS hooke/stiffness + tangential history + epsd2 on the unlinked beads
-  lammps    LAMMPS pair granular, bond/angle table on the chains (lammps_case, docs/lammps-mapping.md)
+  chains         flexchain: hooke/ratio + linear, chain/link, chain/flex, chains of M = 24
+  unlinked       as many beads without links (M = 1), settled on their own (see bench_packing)
+  stock          stock LIGGGHTS hooke/stiffness + tangential history + epsd2 on the unlinked beads
+  lammps         LAMMPS pair granular, bond/angle table on the chains (lammps_case,
+                 docs/lammps-mapping.md)
+  lammps-lepton  the same with bond/angle lepton: a smoothly switched tether and flex lock
+                 (lammps_lepton)
 """
 import json
 import os
@@ -34,9 +37,13 @@ from flexchain_tools.running.liggghts import REPO_ROOT, liggghts_command
 from flexchain_tools.running.run_log import SECTIONS, failure, last_run_timing, thermo_tables
 
 SCRIPTS = REPO_ROOT / "scripts"
-CASES = ("chains", "unlinked", "stock", "lammps")
+CASES = ("chains", "unlinked", "stock", "lammps", "lammps-lepton")
 # Which packing each case runs on: the chains, or as many beads settled without links.
-CASE_PACKING = {"chains": "chains", "lammps": "chains", "unlinked": "beads", "stock": "beads"}
+CASE_PACKING = {"chains": "chains", "lammps": "chains", "lammps-lepton": "chains",
+                "unlinked": "beads", "stock": "beads"}
+# The LAMMPS cases and how each writes the links (lammps_case.LINK_DECKS); the others run LIGGGHTS.
+LAMMPS_LINKS = {"lammps": "table", "lammps-lepton": "lepton"}
+CASE_WIDTH = max(map(len, CASES))   # the case column of the printed tables
 RUN_TIMEOUT = 3600.0   # s, one run of one case
 BREAKDOWN = SECTIONS     # the timing sections of both codes, under common names
 
@@ -138,29 +145,30 @@ class Bench:
                      "newton_bond": self.options.newton_bond}
         return liggghts_command(BENCH_DECK, nprocs, variables, log_file="log.liggghts")
 
-    def _lammps_command(self, nprocs, run_dir):
-        packing = self.packings[CASE_PACKING["lammps"]]
+    def _lammps_command(self, case, nprocs, run_dir):
+        packing = self.packings[CASE_PACKING[case]]
         return lammps_case.bench_command(packing.path("packing.data"), run_dir,
                                          nprocs=nprocs, steps=self.options.steps,
                                          warmup=self.options.warmup,
-                                         half_width=packing.half_width)
+                                         half_width=packing.half_width, links=LAMMPS_LINKS[case])
 
     def run_case(self, case, nprocs, repeat) -> RunResult:
         run_dir = self.out / "runs" / f"{case}-np{nprocs}-rep{repeat}"
         run_dir.mkdir(parents=True, exist_ok=True)
-        if case == "lammps":
-            command = self._lammps_command(nprocs, run_dir)
+        on_lammps = case in LAMMPS_LINKS
+        if on_lammps:
+            command = self._lammps_command(case, nprocs, run_dir)
         else:
             command = self._liggghts_command(case, nprocs)
         code, peak = run_measured(command, run_dir, run_dir / "screen.txt")
         text = (run_dir / "screen.txt").read_text(errors="replace")
-        program = "LAMMPS" if case == "lammps" else "LIGGGHTS"
+        program = "LAMMPS" if on_lammps else "LIGGGHTS"
         reason = failure(text, code, program)
         if reason:
             raise UserError(f"bench case {case} on {nprocs} rank(s) failed: {reason} "
                             f"(output: {run_dir / 'screen.txt'})")
         timing = last_run_timing(text, program)
-        if case == "lammps":
+        if on_lammps:
             if "lammps" not in self.versions:        # `lmp -h` takes seconds: once
                 self.versions["lammps"] = lammps_env.lammps_version()
         else:
@@ -183,13 +191,13 @@ class Bench:
                 yield case, n, repeat
 
     def run(self):
-        if "lammps" in self.options.cases:
+        if set(LAMMPS_LINKS) & set(self.options.cases):
             lammps_env.ensure_lammps_env()   # before any run: a failing install wastes nothing
         planned = list(self.schedule())
         for k, (case, nprocs, repeat) in enumerate(planned, 1):
             result = self.run_case(case, nprocs, repeat)
             self.results.append(result)
-            self.log(f"[{k}/{len(planned)}] {case:8s} np {nprocs} repeat {repeat}: "
+            self.log(f"[{k}/{len(planned)}] {case:{CASE_WIDTH}s} np {nprocs} repeat {repeat}: "
                      f"{result.loop_time:.3f} s, {result.bead_steps_per_second:.3e} bead-steps/s")
 
     # --- results --------------------------------------------------------------------------------
@@ -266,8 +274,9 @@ def target_ratios(summary: pd.DataFrame, nprocs, cases) -> list:
             median("chains", n, contact), median("stock", n, contact), 0.95)
         add(f"unlinked / stock contact throughput (per touching pair), np {n}",
             median("unlinked", n, contact), median("stock", n, contact), None)
-        add(f"chains / lammps throughput, np {n}", median("chains", n), median("lammps", n),
-            1.5)
+        for lammps in LAMMPS_LINKS:   # ours must beat either way of writing the model in LAMMPS
+            add(f"chains / {lammps} throughput, np {n}", median("chains", n),
+                median(lammps, n), 1.5)
     for n in nprocs:
         if n > 1 and 1 in nprocs:
             for case in cases:
@@ -297,12 +306,12 @@ def machine_facts() -> dict:
 
 def format_report(report: dict) -> str:
     """The summary table and the ratios, as printed by `flexchain bench`."""
-    lines = [f"{'case':9s} {'np':>2s} {'atoms':>6s} {'contacts':>8s} {'bead-steps/s':>12s} "
-             f"{'loop (s)':>9s} "
+    lines = [f"{'case':{CASE_WIDTH}s} {'np':>2s} {'atoms':>6s} {'contacts':>8s} "
+             f"{'bead-steps/s':>12s} {'loop (s)':>9s} "
              + " ".join(f"{n:>7s}" for n in ("pair", "bond", "neigh", "comm", "modify", "other"))
              + f" {'peak MB':>8s}"]
     for row in report["summary"]:
-        lines.append(f"{row['case']:9s} {row['np']:>2d} {row['atoms']:6.0f} "
+        lines.append(f"{row['case']:{CASE_WIDTH}s} {row['np']:>2d} {row['atoms']:6.0f} "
                      f"{row['contact_pairs']:8.0f} {row['bead_steps_per_s']:12.4g} "
                      f"{row['loop_time_s']:9.3f} "
                      + " ".join(f"{row[f'{n}_s']:7.3f}"
