@@ -3,8 +3,11 @@
 The model (docs/model.md; values in inputs/model.settings) maps onto
   contacts   pair_style granular hooke + damping velocity + tangential linear_history +
              rolling sds + limit_damping, the walls fix wall/gran granular with the same models
-  link       bond_style table linear (eq. 15's three linear branches, exact)
-  flex stop  angle_style table linear (a constant stiffness: the model's split is r-dependent)
+  link       bond_style table linear (eq. 15's three linear branches, exact), or (links
+             "lepton", the bench case lammps-lepton) bond_style lepton, a smoothly switched
+             tether (lammps_lepton)
+  flex stop  angle_style table linear (a constant stiffness: the model's split is r-dependent),
+             or angle_style lepton, a smoothly switched lock of the same stiffness
 docs/lammps-mapping.md gives every parameter's mapping and where it is not exact.
 
 The data file is chain_builder's: LAMMPS's `atom_style hybrid sphere angle` reads the Atoms
@@ -23,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flexchain_tools.benchmark import lammps_lepton
 from flexchain_tools.benchmark.lammps_env import lammps_command, lammps_version, run_lammps
 from flexchain_tools.core.atomic import atomic_path
 from flexchain_tools.core.errors import UserError
@@ -33,6 +37,9 @@ from flexchain_tools.running.run_log import last_run_timing
 
 DECK = REPO_ROOT / "inputs" / "bench" / "in.bench_lammps"
 MODEL_DECK = REPO_ROOT / "inputs" / "bench" / "lammps_model.in"   # the styles, included by DECK
+# How the link and the flex stop are written: the deck that MODEL_DECK includes for each.
+LINK_DECKS = {"table": REPO_ROOT / "inputs" / "bench" / "lammps_links_table.in",
+              "lepton": REPO_ROOT / "inputs" / "bench" / "lammps_links_lepton.in"}
 BOND_TABLE, BOND_KEYWORD = "link.table", "LINK"
 ANGLE_TABLE, ANGLE_KEYWORD = "flex.table", "FLEX"
 
@@ -164,25 +171,40 @@ def lammps_parameters(model: dict, mass: float) -> dict:
         # With newton_bond on a link is computed by the owner of one bead and an angle by the
         # owner of its centre, so the partners (one link away) must be ghosts when the lists are
         # built; they stay ghosts until the next build, so no skin is needed. The longest link
-        # allowed is the table's end (beyond it LAMMPS stops). LAMMPS takes the larger of this
-        # and its contact cutoff 2R + skin.
+        # allowed is the table's end (beyond it LAMMPS stops), chain/link's stretch warning; the
+        # lepton tether has no end and keeps it (a longer link across ranks then stops LAMMPS:
+        # "Bond atoms missing"). LAMMPS takes the larger of this and its contact cutoff 2R + skin.
         "comm_cutoff": float(link_grid(model)[-1]),
     }
 
 
-def model_variables(model: dict, directory) -> dict:
-    """The variables of lammps_model.in (styles and coefficients), its tables written into
-    `directory`."""
+def link_variables(model: dict, directory, links: str) -> dict:
+    """The link deck of `links` (a key of LINK_DECKS) and its variables: the tables (written
+    into `directory`), or the Lepton energies (lammps_lepton)."""
+    if links not in LINK_DECKS:
+        raise UserError(f"the LAMMPS links are one of {', '.join(LINK_DECKS)}, got {links!r}")
+    if links == "table":
+        variables = write_tables(model, directory)
+    else:
+        variables = lammps_lepton.lepton_variables(model, flex_stiffness(model))
+    return {"links_file": str(LINK_DECKS[links]), **variables}
+
+
+def model_variables(model: dict, directory, links="table") -> dict:
+    """The variables of lammps_model.in (styles and coefficients) with the links `links`, any
+    tables written into `directory`."""
     variables = {"model_file": str(MODEL_DECK)}
-    variables.update(write_tables(model, directory))
+    variables.update(link_variables(model, directory, links))
     variables.update(lammps_parameters(model, bead_mass(model)))
     return variables
 
 
-def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1, 1)) -> dict:
-    """Write the tables into `run_dir` and return every deck variable of a run on the beads of
+def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1, 1),
+                   links="table") -> dict:
+    """Write any tables into `run_dir` and return every deck variable of a run on the beads of
     the data file `data` (from chain_builder.write_data_file) between the walls x, y = +-half_width
-    (a number, or (half_x, half_y)). grid: (px, py) of `processors px py 1`."""
+    (a number, or (half_x, half_y)). grid: (px, py) of `processors px py 1`; links: a key of
+    LINK_DECKS."""
     model = read_model_settings() if model is None else model
     data = Path(data)
     if not data.is_file():
@@ -190,25 +212,27 @@ def case_variables(data, run_dir, steps, warmup, half_width, model=None, grid=(1
     half_x, half_y = (half_width, half_width) if np.isscalar(half_width) else half_width
     variables = {"data": str(data.resolve()), "steps": int(steps), "warmup": int(warmup),
                  "half_x": half_x, "half_y": half_y, "px": grid[0], "py": grid[1]}
-    variables.update(model_variables(model, run_dir))
+    variables.update(model_variables(model, run_dir, links))
     return variables
 
 
-def bench_command(data, run_dir, nprocs, steps, warmup, half_width, model=None, grid=None):
-    """The command (a list, environment included) that runs the case in `run_dir`; the tables
+def bench_command(data, run_dir, nprocs, steps, warmup, half_width, model=None, grid=None,
+                  links="table"):
+    """The command (a list, environment included) that runs the case in `run_dir`; any tables
     are written there first. Its output (screen or run_dir/log.lammps) is for
     run_log.last_run_timing. grid defaults to (nprocs, 1): `processors nprocs 1 1`, as ours."""
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     variables = case_variables(data, run_dir, steps, warmup, half_width, model,
-                               grid or (nprocs, 1))
+                               grid or (nprocs, 1), links)
     return lammps_command(DECK, nprocs, variables, log_file="log.lammps")
 
 
 def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=None, grid=None,
-                    timeout=None) -> dict:
+                    timeout=None, links="table") -> dict:
     """Write `chain_set` (built in a Box, whose side walls are used) into `out_dir` and run the
-    case there on `nprocs` ranks: `run warmup`, then the measured `run steps`.
+    case there on `nprocs` ranks with the links `links` (a key of LINK_DECKS): `run warmup`,
+    then the measured `run steps`.
     Returns {log, timing (run_log.last_run_timing), lammps_version, variables}."""
     model = read_model_settings() if model is None else model
     if not isinstance(chain_set.container, Box):
@@ -218,14 +242,14 @@ def run_lammps_case(chain_set: ChainSet, out_dir, nprocs, steps, warmup, model=N
             and math.isclose(chain_set.density, model["density"])):
         raise UserError(f"the chains' beads (d = {chain_set.diameter} m, density "
                         f"{chain_set.density}) differ from the model's (d0 = {model['d0']} m, "
-                        f"density {model['density']}): the tables and dashpots are the model's")
+                        f"density {model['density']}): the links and dashpots are the model's")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     data = out_dir / "chains.data"
     write_data_file(chain_set, data)
     half_width = (chain_set.container.lx / 2, chain_set.container.ly / 2)
     variables = case_variables(data, out_dir, steps, warmup, half_width, model,
-                               grid or (nprocs, 1))
+                               grid or (nprocs, 1), links)
     log = out_dir / "log.lammps"
     run_lammps(DECK, out_dir, nprocs=nprocs, variables=variables, log_file=log.name,
                timeout=timeout)
