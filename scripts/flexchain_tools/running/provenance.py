@@ -50,9 +50,20 @@ def code_version(run_dir, deck, variables) -> dict:
 def run_identity(run_dir, deck, variables, root=REPO_ROOT) -> str:
     """The run identity (module's doc) of the run of `deck` in `run_dir` with `variables`, by
     the decks and the binary's model of the checkout at `root`."""
-    run_dir, digest, inputs = Path(run_dir), hashlib.sha256(), Path(root) / "inputs"
+    digest, inputs = hashlib.sha256(), Path(root) / "inputs"
     for name, text in _deck_texts(Path(deck), variables):
         _add(digest, f"deck {_portable(name, inputs)}", text.encode())
+    _add(digest, "prepared", prepared_identity(run_dir, variables, root).encode())
+    _add(digest, "model", model_identity(Path(root)).encode())
+    return digest.hexdigest()[:IDENTITY_DIGITS]
+
+
+def prepared_identity(run_dir, variables, root=REPO_ROOT) -> str:
+    """The part of the run identity that the run folder holds: the deck's variables (with the
+    checkout's inputs/ written `inputs`) and the files of `run_dir` that they name (the data
+    file without its title line, the meshes). Two folders with the same prepared identity give
+    the same heap with the same decks and binary."""
+    run_dir, digest, inputs = Path(run_dir), hashlib.sha256(), Path(root) / "inputs"
     vars_text = json.dumps({k: _portable(str(v), inputs) for k, v in sorted(variables.items())})
     _add(digest, "variables", vars_text.encode())
     for name, value in sorted(variables.items()):
@@ -62,7 +73,6 @@ def run_identity(run_dir, deck, variables, root=REPO_ROOT) -> str:
             if path.suffix == ".data":           # read_data skips the title line
                 content = content.split(b"\n", 1)[-1]
             _add(digest, f"file {name}", content)
-    _add(digest, "model", model_identity(Path(root)).encode())
     return digest.hexdigest()[:IDENTITY_DIGITS]
 
 
