@@ -5,7 +5,8 @@ from pathlib import Path
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.repose import PILE
-from flexchain_tools.model.heap_case import BASES, DEFAULT_PROTOCOL, PROTOCOLS, case_name, make_case
+from flexchain_tools.model.heap_case import (BASES, DEFAULT_PROTOCOL, FUNNEL_MOUTH_DIAMETER,
+                                             FUNNEL_TIP_GAP, PROTOCOLS, case_name, make_case)
 from flexchain_tools.model.presets import PRESETS
 from flexchain_tools.running.heap import create_run_folder, run_heap
 from flexchain_tools.running.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
@@ -34,8 +35,13 @@ def add_case_options(parser, lists=(), without=()):
            help="friction coefficient mu_s = mu_r of beads and walls (default 0.3)")
     if "protocol" not in without:
         parser.add_argument("--protocol", choices=PROTOCOLS, default=DEFAULT_PROTOCOL,
-                            help=f"pour: from a hopper through a funnel onto a disk; lift: "
-                                 f"settle in a tube and lift it (default {DEFAULT_PROTOCOL})")
+                            help=f"pour: from a hopper through a wide funnel onto a finite "
+                                 f"disk with a rough layer of fixed beads (ours); lift: settle "
+                                 f"in a tube on a plate and lift the tube; funnel: the lab's "
+                                 f"funnel, a {1e3 * FUNNEL_MOUTH_DIAMETER:g} mm mouth that rises "
+                                 f"with the heap, {1e2 * FUNNEL_TIP_GAP:g} cm above its top, onto "
+                                 f"a plate (the lift and the funnel are the model's source's "
+                                 f"protocols; default {DEFAULT_PROTOCOL}); see docs/heaps.md")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (720 beads at 1e5 N/m), default (4,800 beads, 9,600 at "
                              "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
@@ -44,16 +50,16 @@ def add_case_options(parser, lists=(), without=()):
            help="number of beads instead of the preset's: a whole number of chains, a "
                 "multiple of M")
     option("aspect_ratio", "--aspect-ratio", type=float, metavar="H/D",
-           help="lift: aspect ratio H/D of the settled column instead of the preset's for this "
-                "M; the tube radius follows from the beads and the settled packing "
+           help="lift only: aspect ratio H/D of the settled column instead of the preset's "
+                "for this M; the tube radius follows from the beads and the settled packing "
                 "(docs/heaps.md)")
     if "base" not in without:
         parser.add_argument("--base", choices=BASES,
-                            help="pour: the base the heap forms on: rough (a fixed layer of "
-                                 "beads on the disk, the default) or flat (the bare disk, wall "
+                            help="pour only: the base the heap forms on: rough (a fixed layer "
+                                 "of beads on the disk, the default) or flat (the bare disk, wall "
                                  "friction only); see docs/heaps.md")
     option("lift_speed", "--lift-speed", type=float, metavar="V",
-           help="lift: speed of the tube (m/s) instead of the preset's")
+           help="lift only: speed of the tube (m/s) instead of the preset's")
     option("kn", "--kn", type=float, metavar="N_PER_M",
            help="contact stiffness k_n = k_s (and the links' k_nt2, k_c) instead of the "
                 "preset's; the time step follows as 0.2*sqrt(m/(2 k_n))")
@@ -158,7 +164,10 @@ def print_how_to_run(folder, protocol, nprocs):
 
 
 def print_outputs(outputs):
-    """One line: the regime and, for a pile, its angle; plainly not an angle otherwise."""
+    """One line: the regime and, for a pile, its angle; plainly not an angle otherwise. For the
+    funnel, a line before it says whether the funnel emptied."""
+    if outputs.get("funnel_state"):
+        print_funnel(outputs)
     ratio = outputs.get("height_ratio")
     height = f", height ratio {ratio:.2f}" if ratio is not None else ""
     lost = outputs.get("n_beads_lost")
@@ -176,6 +185,21 @@ def print_outputs(outputs):
     slope = f"; flank slope {slope:.1f} deg, NOT an angle of repose" if slope is not None else ""
     print(f"{outputs['regime']}: not a pile, no angle of repose ({outputs['regime_reason']})"
           f"{slope}{height}{base}")
+
+
+def print_funnel(outputs):
+    state, left = outputs["funnel_state"], outputs["n_beads_in_funnel"]
+    where = (f"at t = {outputs['funnel_end_time_s']:.3f} s (step {outputs['funnel_end_step']}), "
+             f"its tip risen by {1e3 * outputs['funnel_risen_m']:.1f} mm to "
+             f"{1e3 * outputs['funnel_tip_m']:.1f} mm")
+    if state == "empty":
+        print(f"funnel: empty {where}")
+    elif state == "jammed":
+        print(f"funnel: JAMMED {where}: an arch holds {left} beads at rest in the hopper and "
+              f"funnel; the heap below is measured without them")
+    else:
+        print(f"funnel: NOT EMPTY at the time limit {where}: {left} beads still in the hopper "
+              f"and funnel; the heap below is measured without them")
 
 
 def print_aggregate(aggregate):

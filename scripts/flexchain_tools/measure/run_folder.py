@@ -1,7 +1,8 @@
 """A heap run folder as the post-processing sees it (the layout is described in heap.py).
 
 RunFolder gives the case, the dumped steps with their bead and links dumps, the model settings
-the run used and the steps at which its phases (settle, lift, rest; or pour) began and ended.
+the run used and the steps at which its phases (settle, lift, rest; pour; or funnel) began and
+ended.
 load_summary and load_results read what `heap` and `sweep` wrote.
 """
 import json
@@ -135,7 +136,7 @@ def _names(folder: Path) -> list:
 _THERMO_HEADER = re.compile(r"^\s*Step\s")
 _MARK = re.compile(r"^flexchain: (\w+) ")
 # The phases of the decks (the other "flexchain:" lines report on them: settled, finished, ...).
-PHASES = ("settle", "relax", "lift", "rest", "pour")
+PHASES = ("settle", "relax", "lift", "rest", "pour", "funnel")
 
 
 def phase_marks(log_text: str) -> list:

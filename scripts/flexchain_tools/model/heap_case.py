@@ -1,5 +1,5 @@
 """A heap case: protocol, chain length, friction, preset and seed, and the container sizes that
-follow from it (the lift's tube, the pour's hopper)."""
+follow from it (the lift's tube, the pour's hopper and funnel, the lab funnel's)."""
 import json
 import math
 from dataclasses import asdict, dataclass, replace
@@ -9,9 +9,10 @@ import numpy as np
 
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.chain_builder import bead_volume
-from flexchain_tools.model.presets import PRESETS, Preset, bead_diameter, with_stiffness
+from flexchain_tools.model.presets import (PRESETS, Preset, bead_density, bead_diameter,
+                                           with_stiffness)
 
-PROTOCOLS = ("lift", "pour")
+PROTOCOLS = ("lift", "pour", "funnel")
 # The pour's base: a disk with a rough layer of fixed beads on it (rough_base.py), or the bare
 # disk (flat), which has only wall friction: free beads roll off it (docs/heaps.md, "Base").
 BASES = ("rough", "flat")
@@ -78,16 +79,18 @@ class HeapCase:
                             f"M = {self.chain_length}: use {below} or {below + self.chain_length}")
         if not 0 < self.preset.lift_speed <= 10:
             raise UserError(f"--lift-speed must lie in (0, 10] m/s, got {self.preset.lift_speed}")
+        if self.protocol != "lift" and self.aspect_ratio is not None:
+            raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
+                            f"the {self.protocol} has none")
         if self.protocol == "pour":
-            if self.aspect_ratio is not None:
-                raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
-                                "the pour has none")
             if self.base not in BASES:
                 raise UserError(f"--base must be one of {', '.join(BASES)}, got {self.base!r}")
             return
         if self.base is not None:
-            raise UserError("--base sets the pour's base; the lift settles on its own floor "
-                            "plate")
+            raise UserError(f"--base sets the pour's base; the {self.protocol} forms its heap "
+                            "on the plate z = 0 (wall friction only)")
+        if self.protocol == "funnel":
+            return
         if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
             raise UserError(f"--aspect-ratio H/D must be a positive number, got "
                             f"{self.aspect_ratio}")
@@ -116,9 +119,12 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
               kn=None, aspect_ratio=None, base=None) -> HeapCase:
     """The case of a preset with the given overrides (None: the preset's); for the lift, the
     aspect ratio defaults to the preset's for this chain length, for the pour the base to
-    rough. Validated."""
+    rough; the funnel takes neither, nor a lift speed. Validated."""
     if protocol == "pour" and lift_speed is not None:
         raise UserError("--lift-speed sets the speed of the lift's tube; the pour has no lift")
+    if protocol == "funnel" and lift_speed is not None:
+        raise UserError("--lift-speed sets the speed of the lift's tube; the funnel rises "
+                        "as the heap grows, at its own pace (docs/heaps.md)")
     case = _case_of(protocol, chain_length, mu, preset, seed, beads, lift_speed, kn,
                     aspect_ratio, base)
     case.validate()
@@ -183,10 +189,12 @@ def _text(value) -> str:
 
 
 def container_radius(case: HeapCase) -> float:
-    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius), where the chains
-    are built."""
+    """The lift's tube (lift_tube_radius); the pour's hopper (hopper_radius) or the funnel's
+    (FunnelGeometry), where the chains are built."""
     if case.protocol == "pour":
         return hopper_radius(case.n_beads)
+    if case.protocol == "funnel":
+        return FunnelGeometry.of(case).hopper_radius
     return lift_tube_radius(case.n_beads, case.aspect_ratio, case.chain_length)
 
 
@@ -217,6 +225,18 @@ def cone_radius(volume: float, angle_deg: float) -> float:
     return (3 * volume / (math.pi * math.tan(math.radians(angle_deg)))) ** (1 / 3)
 
 
+def bulk_volume(n_beads: int) -> float:
+    """The bulk volume (m^3) of n_beads beads at BULK_PACKING."""
+    return n_beads * bead_volume(bead_diameter()) / BULK_PACKING
+
+
+def steepest_heap_height(n_beads: int) -> float:
+    """The height (m) of a cone of n_beads beads' bulk volume whose flank rises at
+    STEEPEST_CONE_DEG: higher than any heap of them."""
+    return (cone_radius(bulk_volume(n_beads), STEEPEST_CONE_DEG)
+            * math.tan(math.radians(STEEPEST_CONE_DEG)))
+
+
 @dataclass(frozen=True)
 class PourGeometry:
     """The pour's walls (m): a hopper tube of `hopper_radius` above a funnel from
@@ -230,15 +250,75 @@ class PourGeometry:
     @classmethod
     def of(cls, case: HeapCase) -> "PourGeometry":
         d0 = bead_diameter()
-        bulk = case.n_beads * bead_volume(d0) / BULK_PACKING
         radius = hopper_radius(case.n_beads)
         orifice = ORIFICE_FRACTION * radius
-        steepest = cone_radius(bulk, STEEPEST_CONE_DEG) * math.tan(math.radians(STEEPEST_CONE_DEG))
         # the heap stands on the rough base's layer of beads, one diameter high
-        bottom = steepest + FUNNEL_CLEARANCE * d0 + (d0 if case.base == "rough" else 0.0)
+        bottom = (steepest_heap_height(case.n_beads) + FUNNEL_CLEARANCE * d0
+                  + (d0 if case.base == "rough" else 0.0))
         top = bottom + (radius - orifice) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
-        base = max(2 * radius, BASE_MARGIN * cone_radius(bulk, FLATTEST_CONE_DEG))
+        base = max(2 * radius,
+                   BASE_MARGIN * cone_radius(bulk_volume(case.n_beads), FLATTEST_CONE_DEG))
         return cls(radius, orifice, bottom, top, base)
+
+
+# The funnel protocol: the lab's funnel of the model's source (Sarate, Murthy and Sharma, Soft
+# Matter 18, 2054 (2022)), which kept its tip about 2 cm above the heap's top as the heap grew,
+# on a ceramic plate (here the plane z = 0 with wall friction, as the lift's plate).
+FUNNEL_MOUTH_DIAMETER = 0.015   # m: the inner diameter of the funnel's mouth, its lower rim
+FUNNEL_TIP_GAP = 0.02           # m: the tip above the plate at the start, and above the heap's top
+# The tip is kept FUNNEL_TIP_GAP +- FUNNEL_RISE_STEP / 2 above the heap's top
+# (inputs/funnel_rise.in): the funnel rises once the tip is less than FUNNEL_TIP_GAP -
+# FUNNEL_RISE_STEP / 2 above the top, by one bead diameter or a little more, to
+# FUNNEL_TIP_GAP + FUNNEL_RISE_STEP / 2 above it.
+FUNNEL_RISE_STEP = 0.002        # m
+# A rise speeds up at FUNNEL_RISE_ACCELERATION for half its time and slows down at it for the
+# other half (2 mm in 0.04 s, 4 mm in 0.057 s): half of gravity, so that the funnel never throws
+# what it holds, as a wall that jumps to a speed or stops dead would (a tap, which can break an
+# arch), and what rests on its walls stays on them.
+FUNNEL_RISE_ACCELERATION = 9.81 / 2   # m/s^2
+# A bead slower than this can be the heap's top (inputs/funnel_heap.in): a bead of the stream
+# that has fallen FUNNEL_TIP_GAP / 2 below the mouth moves at 0.44 m/s or more.
+FUNNEL_TOP_SPEED = 0.1          # m/s
+# Beverloo's discharge rate W = C rho_b sqrt(g) (D - k d)^(5/2) through the mouth D, for free
+# beads at the bulk density rho_b = BULK_PACKING x the beads' density; the funnel's run may take
+# FUNNEL_TIME_MARGIN times the discharge time of its beads beyond the pour's time limit.
+BEVERLOO_C = 0.58
+BEVERLOO_K = 1.5
+FUNNEL_TIME_MARGIN = 4.0
+
+
+def beverloo_discharge_time(n_beads: int, mouth_diameter: float) -> float:
+    """The time (s) that n_beads free beads take to flow through an orifice of
+    `mouth_diameter` (m) by Beverloo's rate (see BEVERLOO_C)."""
+    d0 = bead_diameter()
+    bead_mass = bead_density() * bead_volume(d0)
+    rate = (BEVERLOO_C * BULK_PACKING * bead_density() * math.sqrt(9.81)
+            * (mouth_diameter - BEVERLOO_K * d0) ** 2.5)
+    return n_beads * bead_mass / rate
+
+
+@dataclass(frozen=True)
+class FunnelGeometry:
+    """The funnel protocol's walls (m) at the start: a hopper tube of `hopper_radius` above a
+    FUNNEL_SLOPE_DEG cone from `funnel_top` down to its mouth (radius `mouth_radius`) at
+    `tip_z`, above the plate z = 0. The hopper and funnel rise together by at most `max_rise`,
+    the height of the steepest cone (STEEPEST_CONE_DEG) of the heap's bulk volume: the room the
+    domain leaves above them."""
+    hopper_radius: float
+    mouth_radius: float
+    tip_z: float
+    funnel_top: float
+    max_rise: float
+
+    @classmethod
+    def of(cls, case: HeapCase) -> "FunnelGeometry":
+        d0 = bead_diameter()
+        mouth = FUNNEL_MOUTH_DIAMETER / 2
+        # the pour's hopper for these beads, but wide enough that the funnel narrows to its
+        # mouth by at least two bead diameters
+        radius = max(hopper_radius(case.n_beads), mouth + 2 * d0)
+        top = FUNNEL_TIP_GAP + (radius - mouth) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
+        return cls(radius, mouth, FUNNEL_TIP_GAP, top, steepest_heap_height(case.n_beads))
 
 
 def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:

@@ -76,15 +76,17 @@ def resume_points(run_dir: Path, protocol: str) -> list:
     """Where a resumed run may start, best first: (start_phase, restart file) pairs.
 
     Each phase writes two alternating periodic restarts, so that one survives an interruption
-    during a write; a phase boundary writes its own restart. The lift restarts from its start."""
+    during a write; a phase boundary writes its own restart. The lift restarts from its start.
+    The pour and the funnel have one phase each."""
     restart = run_dir / "restart"
 
     def newest_first(names):
         files = [restart / name for name in names if (restart / name).is_file()]
         return sorted(files, key=lambda f: f.stat().st_mtime, reverse=True)
 
-    if protocol == "pour":
-        return [(1, f) for f in newest_first(["pour.a.restart", "pour.b.restart"])]
+    if protocol in ("pour", "funnel"):
+        return [(1, f) for f in newest_first([f"{protocol}.a.restart",
+                                              f"{protocol}.b.restart"])]
     points = [(3, f) for f in newest_first(["rest.a.restart", "rest.b.restart",
                                             "lifted.restart"])]
     points += [(2, f) for f in newest_first(["settled.restart"])]

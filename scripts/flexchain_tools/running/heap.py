@@ -38,18 +38,43 @@ from flexchain_tools.running.run_log import run_loops
 
 SETTLED_LINE = re.compile(r"^flexchain: settled column height (\S+) m, aspect ratio H/D (\S+)",
                           re.MULTILINE)
+# The funnel deck's last line about its funnel (inputs/in.heap_funnel).
+FUNNEL_LINE = re.compile(r"^flexchain: funnel (empty|jammed|not empty) at step (\d+) "
+                         r"\(t = (\S+) s\): (\d+) beads in the hopper and funnel, tip at (\S+) m, "
+                         r"risen by (\S+) m", re.MULTILINE)
+
+
+def _last_line(run_dir: Path, pattern) -> Optional[tuple]:
+    """The groups of the last line that `pattern` finds in the newest log that has one."""
+    logs = sorted(run_dir.glob("log.*liggghts"), key=lambda f: f.stat().st_mtime, reverse=True)
+    for log in logs:
+        found = pattern.findall(log.read_text(errors="replace"))
+        if found:
+            return found[-1]
+    return None
 
 
 def settled_column(run_dir: Path) -> Optional[dict]:
     """The settled column that the lift deck printed (the newest log that has it), with its
     packing fraction; None if no log has it (the pour, or a run that never finished a settle)."""
-    logs = sorted(run_dir.glob("log.*liggghts"), key=lambda f: f.stat().st_mtime, reverse=True)
-    for log in logs:
-        found = SETTLED_LINE.findall(log.read_text(errors="replace"))
-        if found:
-            height, aspect_ratio = map(float, found[-1])
-            return {"settled_height_m": height, "settled_aspect_ratio": aspect_ratio}
-    return None
+    found = _last_line(run_dir, SETTLED_LINE)
+    if found is None:
+        return None
+    height, aspect_ratio = map(float, found)
+    return {"settled_height_m": height, "settled_aspect_ratio": aspect_ratio}
+
+
+def funnel_end(run_dir: Path) -> Optional[dict]:
+    """The funnel at the end of the funnel deck's run, as it printed it (the newest log that has
+    it): empty, jammed (beads at rest above its tip: an arch stopped the flow) or not empty
+    (beads still moving at the time limit); None if no log has it."""
+    found = _last_line(run_dir, FUNNEL_LINE)
+    if found is None:
+        return None
+    state, step, time_s, left, tip, risen = found
+    return {"funnel_state": state, "funnel_end_step": int(step),
+            "funnel_end_time_s": float(time_s), "n_beads_in_funnel": int(left),
+            "funnel_tip_m": float(tip), "funnel_risen_m": float(risen)}
 
 
 def _exists(out_dir) -> UserError:
@@ -179,14 +204,23 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, code, allow_
     if case.protocol == "lift" and settled is None:
         raise UserError(f"no log in {out_dir} reports the settled column: the deck is not "
                         f"{INPUTS / 'in.heap_lift'} of this version")
+    funnel = funnel_end(out_dir) if case.protocol == "funnel" else None
+    if case.protocol == "funnel" and funnel is None:
+        raise UserError(f"no log in {out_dir} reports the funnel at the end: the deck is not "
+                        f"{INPUTS / 'in.heap_funnel'} of this version")
     # Heights count from the base's top: the plate, or the rough base's layer of beads on it.
     base_z = bead_diameter() if case.base == "rough" else 0.0
     # The pour's base is a disk at z = 0: beads below it fell over its edge onto the catch plane.
+    # The lift's and the funnel's plate has no edge.
     disk_radius, lost_below_z = ((PourGeometry.of(case).base_radius, 0.0)
                                  if case.protocol == "pour" else (None, None))
+    # Beads above the funnel's tip at the end are held in it (a jam), no part of the heap.
     measurement = analyse_dump(out_dir / "final.dump", out_dir, base_z=base_z,
                                settled_height=settled["settled_height_m"] if settled else None,
-                               disk_radius=disk_radius, lost_below_z=lost_below_z)
+                               disk_radius=disk_radius, lost_below_z=lost_below_z,
+                               held_above_z=funnel["funnel_tip_m"] if funnel else None)
+    if funnel:
+        measurement.update(funnel)
     if settled:
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)
         radius = float(prepared["variables"]["cylinder_radius"])

@@ -11,8 +11,11 @@ from flexchain_tools.core.errors import UserError
 from flexchain_tools.model import meshes
 from flexchain_tools.model.chain_builder import (BUILD_PACKING, LOOSEST_GROWTH, Cylinder,
                                                  bead_volume, build_chains, write_data_file)
-from flexchain_tools.model.heap_case import (BULK_PACKING, HeapCase, PourGeometry, cone_radius,
-                                             container_radius)
+from flexchain_tools.model.heap_case import (BULK_PACKING, FUNNEL_MOUTH_DIAMETER,
+                                             FUNNEL_RISE_ACCELERATION, FUNNEL_RISE_STEP, FUNNEL_TIME_MARGIN,
+                                             FUNNEL_TIP_GAP, FUNNEL_TOP_SPEED, FunnelGeometry,
+                                             HeapCase, PourGeometry, beverloo_discharge_time,
+                                             cone_radius, container_radius)
 from flexchain_tools.model.presets import MAX_RELAX_TIME, bead_density, bead_diameter, soft_settle
 from flexchain_tools.model.rough_base import rough_base
 
@@ -60,15 +63,29 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         z_range = (-0.005, 2 * tube_height + 2 * d0)
         max_steps = (p.max_settle_time / settle.dt
                      + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
+    elif case.protocol == "funnel":
+        funnel = FunnelGeometry.of(case)
+        # The hopper and funnel rise in segments, in which every triangle is moved and tested
+        # at every step: rings up to 8 facet widths tall, as the lift's tube.
+        hopper_top = _hopper_and_funnel(run_dir, chains, radius, funnel.mouth_radius,
+                                        funnel.tip_z, funnel.funnel_top, tube_height, aspect=8.0)
+        # The time limit: the pour's, and FUNNEL_TIME_MARGIN times the discharge time of free
+        # beads through the mouth. An arch that stops the flow ends the run sooner, at rest.
+        max_time = (p.max_settle_time + p.max_rest_time + 0.5 + FUNNEL_TIME_MARGIN
+                    * beverloo_discharge_time(case.n_beads, FUNNEL_MOUTH_DIAMETER))
+        variables.update(hopper_mesh="hopper.stl", funnel_mesh="funnel.stl",
+                         tip_z=funnel.tip_z, tip_gap=FUNNEL_TIP_GAP, rise_step=FUNNEL_RISE_STEP,
+                         rise_accel=FUNNEL_RISE_ACCELERATION, top_speed=FUNNEL_TOP_SPEED,
+                         max_rise=funnel.max_rise, max_funnel_time=max_time)
+        z_range = (-0.005, hopper_top + funnel.max_rise + 2 * d0)
+        # A rise of D >= FUNNEL_RISE_STEP takes 2 sqrt(D / a) <= 2 D / sqrt(FUNNEL_RISE_STEP a).
+        rises = 2 * funnel.max_rise / math.sqrt(FUNNEL_RISE_STEP * FUNNEL_RISE_ACCELERATION)
+        max_steps = (max_time + rises) / p.dt
+        geometry = asdict(funnel)
     else:
         pour = PourGeometry.of(case)
-        chains.positions[..., 2] += pour.funnel_top
-        hopper_top = pour.funnel_top + tube_height
-        meshes.write_stl(run_dir / "hopper.stl",
-                         meshes.frustum(radius, radius, pour.funnel_top, hopper_top), "hopper")
-        meshes.write_stl(run_dir / "funnel.stl",
-                         meshes.frustum(pour.orifice_radius, radius, pour.funnel_bottom,
-                                        pour.funnel_top), "funnel")
+        hopper_top = _hopper_and_funnel(run_dir, chains, radius, pour.orifice_radius,
+                                        pour.funnel_bottom, pour.funnel_top, tube_height)
         meshes.write_stl(run_dir / "disk.stl", meshes.disk(pour.base_radius, 0.0), "disk")
         if case.base == "rough":
             fixed_beads = rough_base(pour.base_radius, d0, seed=case.seed)
@@ -89,3 +106,19 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
             "geometry": geometry,
             "fill_packing": round(chains.packing, 4)}   # the builder's loose fill
 
+
+
+def _hopper_and_funnel(run_dir: Path, chains, radius, mouth_radius, mouth_z, funnel_top,
+                       tube_height, aspect=3.0) -> float:
+    """The hopper tube of `radius` above a funnel from `funnel_top` down to its mouth at
+    `mouth_z` (hopper.stl, funnel.stl), with the chains moved up into the hopper; returns the
+    hopper's top."""
+    chains.positions[..., 2] += funnel_top
+    hopper_top = funnel_top + tube_height
+    meshes.write_stl(run_dir / "hopper.stl",
+                     meshes.frustum(radius, radius, funnel_top, hopper_top, aspect=aspect),
+                     "hopper")
+    meshes.write_stl(run_dir / "funnel.stl",
+                     meshes.frustum(mouth_radius, radius, mouth_z, funnel_top, aspect=aspect),
+                     "funnel")
+    return hopper_top

@@ -44,7 +44,7 @@ def heap_options(case) -> list:
     if case.protocol == "lift":
         options += ["--aspect-ratio", repr(case.aspect_ratio),
                     "--lift-speed", repr(case.preset.lift_speed)]
-    else:
+    elif case.protocol == "pour":
         options += ["--base", case.base]
     # --kn also sets the time step: given as the preset's own k_n, the step is computed anew
     if (case.preset.kn, case.preset.dt) != (preset.kn, preset.dt):
