@@ -123,6 +123,11 @@ def test_resume_with_other_options_is_refused(quick_heap):
     (["--aspect-ratio", 0], "--aspect-ratio H/D must be a positive number, got 0.0"),
     (["--aspect-ratio", 30], "needs a tube"),
     (["--protocol", "pour", "--aspect-ratio", 2], "the pour has none"),
+    (["--protocol", "funnel", "--aspect-ratio", 2], "the funnel has none"),
+    (["--protocol", "funnel", "--base", "flat"], "--base sets the pour's base; the funnel forms"),
+    (["--protocol", "funnel", "--lift-speed", 0.1], "--lift-speed sets the speed of the lift's "
+                                                    "tube; the funnel rises"),
+    (["--protocol", "cone"], "invalid choice: 'cone' (choose from 'lift', 'pour', 'funnel')"),
     (["--beads", 5], "the case has 5 beads, fewer than one chain of 12"),
     (["--lift-speed", -1], "--lift-speed must lie in (0, 10] m/s, got -1.0"),
     (["--kn", 0], "--kn must be a positive stiffness (N/m), got 0.0"),

@@ -236,7 +236,8 @@ def test_a_sweep_runs_as_one_job_array_and_collects_what_it_gives_without_slurm(
 
 @pytest.mark.parametrize("protocol, overrides", [
     ("pour", {}), ("pour", {"beads": 1008, "kn": 1e5, "base": "flat"}),
-    ("lift", {"lift_speed": 0.016, "aspect_ratio": 2.5, "seed": 7}), ("lift", {"mu": 0.123456})])
+    ("lift", {"lift_speed": 0.016, "aspect_ratio": 2.5, "seed": 7}), ("lift", {"mu": 0.123456}),
+    ("funnel", {}), ("funnel", {"beads": 3228, "kn": 1e5, "seed": 3})])
 def test_an_array_task_gets_the_heap_options_of_its_case(protocol, overrides):
     from flexchain_tools.cli import build_parser
     from flexchain_tools.commands.heap import case_from_args
