@@ -188,10 +188,10 @@ def print_outputs(outputs):
 
 
 def print_funnel(outputs):
+    """The funnel's end (a run's outputs or a replica's record)."""
     state, left = outputs["funnel_state"], outputs["n_beads_in_funnel"]
-    where = (f"at t = {outputs['funnel_end_time_s']:.3f} s (step {outputs['funnel_end_step']}), "
-             f"its tip risen by {1e3 * outputs['funnel_risen_m']:.1f} mm to "
-             f"{1e3 * outputs['funnel_tip_m']:.1f} mm")
+    where = (f"at t = {outputs['funnel_end_time_s']:.3f} s, its tip risen by "
+             f"{1e3 * outputs['funnel_risen_m']:.1f} mm")
     if state == "empty":
         print(f"funnel: empty {where}")
     elif state == "jammed":

@@ -36,6 +36,7 @@ RESULT_COLUMNS = GRID_COLUMNS + [
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
     "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
     "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
+    "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
     "regime_reason", "run_dir", "error", *CODE_COLUMNS]
 # Parameters the angle is plotted against when a sweep varies them, with their axis labels.
 PLOTTED = {"chain_length": "chain length M (beads)", "mu": "friction coefficient mu",
