@@ -237,6 +237,12 @@ def steepest_heap_height(n_beads: int) -> float:
             * math.tan(math.radians(STEEPEST_CONE_DEG)))
 
 
+def funnel_top_z(mouth_z: float, mouth_radius: float, radius: float) -> float:
+    """The height (m) at which a FUNNEL_SLOPE_DEG funnel whose mouth of `mouth_radius` lies at
+    `mouth_z` has widened to `radius`, the hopper's."""
+    return mouth_z + (radius - mouth_radius) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
+
+
 @dataclass(frozen=True)
 class PourGeometry:
     """The pour's walls (m): a hopper tube of `hopper_radius` above a funnel from
@@ -255,7 +261,7 @@ class PourGeometry:
         # the heap stands on the rough base's layer of beads, one diameter high
         bottom = (steepest_heap_height(case.n_beads) + FUNNEL_CLEARANCE * d0
                   + (d0 if case.base == "rough" else 0.0))
-        top = bottom + (radius - orifice) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
+        top = funnel_top_z(bottom, orifice, radius)
         base = max(2 * radius,
                    BASE_MARGIN * cone_radius(bulk_volume(case.n_beads), FLATTEST_CONE_DEG))
         return cls(radius, orifice, bottom, top, base)
@@ -317,8 +323,8 @@ class FunnelGeometry:
         # the pour's hopper for these beads, but wide enough that the funnel narrows to its
         # mouth by at least two bead diameters
         radius = max(hopper_radius(case.n_beads), mouth + 2 * d0)
-        top = FUNNEL_TIP_GAP + (radius - mouth) * math.tan(math.radians(FUNNEL_SLOPE_DEG))
-        return cls(radius, mouth, FUNNEL_TIP_GAP, top, steepest_heap_height(case.n_beads))
+        return cls(radius, mouth, FUNNEL_TIP_GAP, funnel_top_z(FUNNEL_TIP_GAP, mouth, radius),
+                   steepest_heap_height(case.n_beads))
 
 
 def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> float:
