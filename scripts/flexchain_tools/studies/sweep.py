@@ -38,6 +38,7 @@ RESULT_COLUMNS = GRID_COLUMNS + [
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
     "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
     "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
+    "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
     "regime_reason", "run_dir", "error", *CODE_COLUMNS]
 # The note on a row that --allow-mixed kept beside rows of this code's version.
 CODE_NOTE = "made by another code version than its study's other rows (kept with --allow-mixed)"
