@@ -20,7 +20,7 @@ from flexchain_tools.measure.identity import measure_identity
 from flexchain_tools.running import heap
 from flexchain_tools.running.heap import expected_version
 from flexchain_tools.running.provenance import (MIXED, checkout_state, run_identity,
-                                                _commands)
+                                                _commands, _deck_texts)
 from flexchain_tools.studies import replicas
 from flexchain_tools.studies.sweep import CODE_NOTE, of_other_versions
 from study_fakes import FakeHeaps
@@ -88,7 +88,7 @@ def test_the_identities_survive_a_refactor_and_follow_what_makes_the_heap(checko
     for path in package.rglob("*.py"):
         text = path.read_text()
         path.write_text(text.replace("flexchain_tools.core.atomic", "flexchain_tools.core.whole_files"))
-    edit(checkout / "inputs" / "in.heap_lift", "units          si",
+    edit(checkout / "inputs" / "heap_start.in", "units          si",
          "# a new comment\nunits          si   # and another")
     refactored = prepared_code(checkout, tmp_path / "refactored")
     assert refactored["run_identity"] == first["run_identity"]
@@ -114,6 +114,18 @@ def test_the_identities_survive_a_refactor_and_follow_what_makes_the_heap(checko
     threshold = prepared_code(checkout, tmp_path / "threshold")
     assert threshold["run_identity"] == first["run_identity"]
     assert threshold["measure_identity"] != first["measure_identity"]
+
+
+@pytest.mark.parametrize("deck,after_checks", [
+    ("in.heap_lift", {"nothing.in"}), ("in.heap_pour", {"nothing.in"}),
+    ("in.heap_funnel", {"nothing.in", "funnel_rise.in"})])
+def test_an_include_named_by_a_decks_own_variable_counts(deck, after_checks):
+    """run_until_rest.in includes ${after_check}, which the driver does not set: each value the
+    decks give it is read (the funnel's funnel_rise.in, the default nothing.in)."""
+    inputs = REPO_ROOT / "inputs"
+    names = {Path(name).name for name, _ in _deck_texts(inputs / deck, {"inputs": inputs})}
+    assert "run_until_rest.in" in names
+    assert names & {"nothing.in", "funnel_rise.in"} == after_checks
 
 
 def test_the_deck_text_that_counts_is_its_commands():

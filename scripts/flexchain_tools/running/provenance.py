@@ -38,6 +38,7 @@ UNKNOWN_COMMIT = "unknown"
 MIXED = {"commit": "mixed", "clean": False, "run_identity": "mixed", "measure_identity": "mixed"}
 INCLUDE = re.compile(r"^\s*include\s+(\S+)", re.MULTILINE)
 VARIABLE = re.compile(r"\$\{(\w+)\}")
+DEFINITION = re.compile(r"^\s*variable\s+(\w+)\s+(?:index|string)\s+(\S+)", re.MULTILINE)
 
 
 def code_version(run_dir, deck, variables) -> dict:
@@ -87,8 +88,10 @@ def _portable(value: str, inputs=INPUTS) -> str:
 
 def _deck_texts(deck: Path, variables):
     """(name, text without comments and blank lines) of the deck and of every file it includes,
-    in the order they are met; ${name} in an include's path takes the variable's value."""
-    seen, pending = [], [deck]
+    in the order they are met; ${name} in an include's path takes the variable's value, or, for
+    a variable that the driver does not set, each value that the decks read so far give it
+    (`variable NAME index|string VALUE`: run_until_rest.in's after_check), every one counted."""
+    seen, pending, defined = [], [deck], {}
     while pending:
         path = pending.pop(0)
         if path in seen:
@@ -96,10 +99,26 @@ def _deck_texts(deck: Path, variables):
         seen.append(path)
         text = _commands(path.read_text())
         yield str(path), text
+        for name, value in DEFINITION.findall(text):
+            defined.setdefault(name, []).append(value)
         for target in INCLUDE.findall(text):
-            target = VARIABLE.sub(lambda m: str(variables.get(m.group(1), m.group(0))), target)
-            pending.append(Path(target) if Path(target).is_absolute()
-                           else deck.parent / target)
+            for resolved in _resolved(target, variables, defined):
+                pending.append(Path(resolved) if Path(resolved).is_absolute()
+                               else deck.parent / resolved)
+
+
+def _resolved(target: str, variables, defined, depth=0):
+    """Every path that `target` names: ${name} by the driver's value, else by each of the decks'."""
+    match = VARIABLE.search(target)
+    if match is None or depth > 8:
+        return [target]
+    name = match.group(1)
+    values = [str(variables[name])] if name in variables else defined.get(name, [match.group(0)])
+    if values == [match.group(0)]:
+        return [target]
+    return [path for value in values
+            for path in _resolved(target[:match.start()] + value + target[match.end():],
+                                  variables, defined, depth + 1)]
 
 
 def _commands(text: str) -> str:
