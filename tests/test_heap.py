@@ -220,7 +220,7 @@ def test_prepare_only_writes_a_folder_that_its_printed_line_runs(liggghts_binary
                        "--out", out)
     assert result.returncode == 0, result.stderr
     # run.lock: the folder's lock file, held while a run writes it (free now)
-    assert {p.name for p in out.iterdir()} == {"case.json", "chains.data", "cylinder.stl",
+    assert {p.name for p in out.iterdir()} == {"case.json", "chains.data",
                                                "deck.vars", "run.lock"}
     line = re.search(r"^  (cd .*)$", result.stdout, re.MULTILINE).group(1)
     ran = subprocess.run(["bash", "-c", line], capture_output=True, text=True, timeout=600)

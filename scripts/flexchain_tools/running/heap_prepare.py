@@ -4,8 +4,6 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model import meshes
@@ -46,17 +44,11 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                  "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
                  "dump_time": p.dump_time, "restart_time": p.dump_time}
     if case.protocol == "lift":
-        # The tube moves in the lift, where every triangle is moved and tested at every step:
-        # rings up to 8 facet widths tall (smallest angle 7.1 deg, above the deck's curvature
-        # of 4 deg) make the same facets from a third of the triangles of the default aspect.
-        tube = meshes.frustum(radius, radius, 0.0, tube_height, aspect=8.0)
-        meshes.write_stl(run_dir / "cylinder.stl", tube, "cylinder")
-        # The lift loads, segment by segment, only the rings of the tube that a bead can reach.
-        ring_height = float(np.diff(np.unique(tube[..., 2])).max())
+        # The tube is a primitive wall of the deck (zcylinder, then zcylinder/edge for the lift):
+        # no mesh.
         settle = soft_settle(p)
-        variables.update(cylinder_mesh="cylinder.stl", cylinder_radius=radius,
-                         target_aspect_ratio=case.aspect_ratio,
-                         tube_ring=ring_height, lift_speed=p.lift_speed,
+        variables.update(cylinder_radius=radius, target_aspect_ratio=case.aspect_ratio,
+                         lift_speed=p.lift_speed,
                          settle_kn=settle.kn, settle_dt=settle.dt,
                          max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
                          max_rest_time=p.max_rest_time)
@@ -66,7 +58,8 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     elif case.protocol == "funnel":
         funnel = FunnelGeometry.of(case)
         # The hopper and funnel rise in segments, in which every triangle is moved and tested
-        # at every step: rings up to 8 facet widths tall, as the lift's tube.
+        # at every step: rings up to 8 facet widths tall (smallest angle 7.1 deg, above the
+        # deck's curvature of 4 deg), the same facets from a third of the triangles.
         hopper_top = _hopper_and_funnel(run_dir, chains, radius, funnel.mouth_radius,
                                         funnel.tip_z, funnel.funnel_top, tube_height, aspect=8.0)
         # The time limit: the pour's, and FUNNEL_TIME_MARGIN times the discharge time of free
