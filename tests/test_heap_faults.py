@@ -1,11 +1,14 @@
 """A heap run survives being killed: --resume continues it from its restarts.
 
-The lift restarts from its start (restart/settled.restart), so a run killed during the lift and
-resumed repeats it exactly: the same heap, bit for bit, as the run that was never stopped.
+A resumed run continues the run that was never stopped exactly: from every restart that the
+pour and the lift write (each phase's periodic ones and those of the phase boundaries) it ends
+in the same final.dump, byte for byte. The lift restarts from its start
+(restart/settled.restart), so a run killed during the lift repeats it.
 """
 import json
 import os
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -15,10 +18,16 @@ from pathlib import Path
 
 import pytest
 
-from flexchain_tools.running.deck_runner import resume_points
-from flexchain_tools.running.liggghts import REPO_ROOT
+from conftest import flexchain
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.running.deck_runner import loop_state, resume_points
+from flexchain_tools.running.liggghts import REPO_ROOT, run_liggghts
 
 CASE = ["--protocol", "lift", "--preset", "quick", "--chain-length", 12, "--mu", 0.3, "--np", 2]
+CASES = {"lift": CASE, "pour": ["--protocol", "pour", "--preset", "quick", "--np", 2]}
+# What a prepared run folder holds (heap --prepare-only) besides its run.lock.
+PREPARED = ("case.json", "deck.vars", "chains.data", "*.stl")
+RESUME_TIMEOUT = 1800   # s: the quick pour takes about 4 minutes on 2 ranks
 
 
 def heap_command(out, *extra):
@@ -117,6 +126,80 @@ def uninterrupted(quick_run):
     return quick_run, json.loads((quick_run / "summary.json").read_text())
 
 
+def run_keeping_restarts(protocol, out) -> str:
+    """Prepare the quick case of `protocol` in `out` and run its deck there as `heap` does,
+    uninterrupted, with keep_restarts 1: a copy of every periodic restart and its loop state in
+    restart/kept/<phase>.<a|b>.<step>.restart and .state. Returns the log."""
+    result = flexchain("heap", *CASES[protocol], "--out", out, "--prepare-only")
+    assert result.returncode == 0, result.stderr[-3000:]
+    variables = json.loads((out / "case.json").read_text())["prepared"]["variables"]
+    run_liggghts(INPUTS / f"in.heap_{protocol}", out, nprocs=2,
+                 variables={**variables, "keep_restarts": 1}, timeout=RESUME_TIMEOUT)
+    return (out / "log.liggghts").read_text()
+
+
+def restarts_to_resume_from(run, log) -> dict:
+    """{label: (files, line)} of every restart that `run` wrote, in the order written: its files
+    ({name in restart/: file}: a periodic one with its loop state, as its slot's files, or a
+    phase boundary's) and a text of the log's line that ends its writing."""
+    written = re.findall(r"^\s*write_restart\s+restart/(\w+)\.tmp\.restart\s*$", log,
+                         re.MULTILINE)
+    kept = sorted(run.glob("restart/kept/*.restart"), key=lambda f: int(f.name.split(".")[2]))
+    points, phase_kept = {}, {}
+    for phase in dict.fromkeys(written):
+        boundary = run / "restart" / f"{phase}.restart"
+        if boundary.is_file():
+            points[boundary.name] = ({boundary.name: boundary},
+                                     f"restart/{phase}.tmp.restart restart/{boundary.name}")
+            continue
+        phase_kept[phase] = [f for f in kept if f.name.startswith(f"{phase}.")]
+        for restart in phase_kept[phase]:
+            slot = restart.name.rsplit(".", 2)[0]      # <phase>.<a|b>
+            state = restart.with_suffix(".state")
+            points[restart.name] = ({f"{slot}.restart": restart, f"{slot}.state": state},
+                                    f"restart/kept/{state.name}")
+    for phase, files in phase_kept.items():
+        assert len(files) == written.count(phase), f"{phase}: not every restart was kept"
+    return points
+
+
+def log_until(log, text) -> str:
+    """`log` up to the end of the line that holds `text`."""
+    return log[:log.index("\n", log.index(text)) + 1]
+
+
+@pytest.mark.parametrize("protocol", ["pour", "lift"])
+def test_a_run_resumed_from_any_of_its_restarts_ends_in_the_same_final_dump(protocol, quick_run,
+                                                                             tmp_path):
+    run = tmp_path / "uninterrupted"
+    log = run_keeping_restarts(protocol, run)
+    final = (run / "final.dump").read_bytes()
+    if protocol == "lift":   # keeping copies changes nothing: the heap of `heap`, quick_run's
+        assert final == (quick_run / "final.dump").read_bytes()
+    points = restarts_to_resume_from(run, log)
+    assert len(points) >= {"pour": 2, "lift": 4}[protocol], f"too few restarts: {list(points)}"
+    differ = []
+    for label, (files, written) in points.items():
+        # the folder of a run killed right after it wrote this restart, with no other restart
+        out = tmp_path / label
+        out.mkdir()
+        for pattern in PREPARED:
+            for path in run.glob(pattern):
+                shutil.copy2(path, out)
+        (out / "log.liggghts").write_text(log_until(log, written))
+        (out / "restart").mkdir()
+        for name, source in files.items():
+            shutil.copy2(source, out / "restart" / name)
+        result = flexchain("heap", *CASES[protocol], "--out", out, "--resume",
+                           timeout=RESUME_TIMEOUT)
+        assert result.returncode == 0, f"{label}: {result.stderr[-3000:]}"
+        restart = next(name for name in files if name.endswith(".restart"))
+        assert f"read_restart restart/{restart}\n" in (out / "log.resume1.liggghts").read_text()
+        if (out / "final.dump").read_bytes() != final:
+            differ.append(label)
+    assert not differ, f"resumed from {differ} of {list(points)}: another final.dump"
+
+
 def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tmp_path):
     out = tmp_path / "killed"
     # at a random moment of the lift, which takes several seconds of wall time in this preset
@@ -130,22 +213,53 @@ def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tm
     assert (out / "log.liggghts").read_text() == log        # new output goes to new files
     _, summary = uninterrupted
     assert the_heap(resumed) == the_heap(summary)
+    assert (out / "final.dump").read_bytes() == (uninterrupted[0] / "final.dump").read_bytes()
     assert resumed["timings"]["steps"] < summary["timings"]["steps"]   # no settle again
 
 
-def test_a_truncated_restart_falls_back_to_the_other_one(uninterrupted, tmp_path):
-    out = tmp_path / "truncated"
+def rest_phase_only(uninterrupted, out):
+    """A copy of the uninterrupted case in `out` without its end: the rest phase's two periodic
+    restarts are all that is left. Returns them, the newest first."""
     shutil.copytree(uninterrupted[0], out)
-    # Undo the end of the case: the rest phase's two periodic restarts are all that is left.
     for name in ("summary.json", "final.dump", "final.restart", "restart/lifted.restart"):
         (out / name).unlink()
     periodic = [out / "restart" / f"rest.{k}.restart" for k in "ab"]
     if not all(path.is_file() for path in periodic):
         pytest.fail("the quick rest phase wrote fewer than two periodic restarts")
-    newest, other = sorted(periodic, key=lambda p: p.stat().st_mtime, reverse=True)
+    return sorted(periodic, key=lambda p: p.stat().st_mtime, reverse=True)
+
+
+def test_a_truncated_restart_falls_back_to_the_other_one(uninterrupted, tmp_path):
+    out = tmp_path / "truncated"
+    newest, other = rest_phase_only(uninterrupted, out)
     newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
     assert resume_points(out, "lift")[:2] == [(3, newest), (3, other)]
     resumed, stderr = run_heap(out, "--resume")
     assert f"skipped {newest}: LIGGGHTS cannot read it" in stderr
     assert f"read_restart restart/{other.name}" in (out / "log.resume1.liggghts").read_text()
     assert resumed["status"] == "complete"
+    assert (out / "final.dump").read_bytes() == (uninterrupted[0] / "final.dump").read_bytes()
+
+
+def test_a_restart_whose_loop_state_is_of_another_step_falls_back_to_the_other_one(
+        uninterrupted, tmp_path):
+    out = tmp_path / "interrupted"
+    newest, other = rest_phase_only(uninterrupted, out)
+    # A write interrupted between the two renames leaves the slot with a restart and a state of
+    # different steps (here the other slot's state), or without its state.
+    shutil.copy2(other.with_suffix(".state"), newest.with_suffix(".state"))
+    resumed, stderr = run_heap(out, "--resume")
+    assert f"skipped {newest}: no loop state of its step" in stderr
+    assert f"read_restart restart/{other.name}" in (out / "log.resume1.liggghts").read_text()
+    assert (out / "final.dump").read_bytes() == (uninterrupted[0] / "final.dump").read_bytes()
+
+
+def test_a_periodic_restart_goes_with_the_loop_state_of_its_step(tmp_path):
+    restart = tmp_path / "rest.a.restart"
+    restart.write_bytes(b"")
+    assert loop_state(restart, 1200) is None                          # no state beside it
+    restart.with_suffix(".state").write_text("step 1200\nchecks_done 5\nrest_prev 7.5e-11\n")
+    assert loop_state(restart, 1200) == {"rest_checks_done": "5", "rest_rest_prev": "7.5e-11"}
+    assert loop_state(restart, 2400) is None                          # of another step
+    assert loop_state(tmp_path / "settled.restart", 0) == {}          # a phase boundary's
+

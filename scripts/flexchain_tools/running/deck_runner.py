@@ -1,5 +1,5 @@
 """Running a heap deck under mpirun: progress from its screen output, the restarts a run can
-resume from, and the check that a restart is readable."""
+resume from, the check that a restart is readable and the loop state that goes with it."""
 import contextvars
 import math
 import re
@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Optional
 
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.model.heap_case import HeapCase
@@ -76,7 +77,8 @@ def resume_points(run_dir: Path, protocol: str) -> list:
     """Where a resumed run may start, best first: (start_phase, restart file) pairs.
 
     Each phase writes two alternating periodic restarts, so that one survives an interruption
-    during a write; a phase boundary writes its own restart. The lift restarts from its start."""
+    during a write (each continues with its loop_state); a phase boundary writes its own
+    restart. The lift restarts from its start."""
     restart = run_dir / "restart"
 
     def newest_first(names):
@@ -88,7 +90,8 @@ def resume_points(run_dir: Path, protocol: str) -> list:
     points = [(3, f) for f in newest_first(["rest.a.restart", "rest.b.restart",
                                             "lifted.restart"])]
     points += [(2, f) for f in newest_first(["settled.restart"])]
-    # A restart of the relaxation (1b) resumes the settle from 1a, which finds it at rest.
+    # A restart of the relaxation (1b) continues 1b: its loop state tells the deck
+    # (relax_checks_done > 0).
     points += [(1, f) for f in newest_first(["relax.a.restart", "relax.b.restart",
                                             "settle.a.restart", "settle.b.restart"])]
     return points
@@ -127,10 +130,11 @@ def next_log_name(run_dir: Path) -> str:
 
 
 
-def readable_restart(run_dir: Path, restart: Path) -> bool:
-    """Whether serial LIGGGHTS reads `restart` (inputs/check_restart.in). The decks write every
-    restart under a temporary name first, so a damaged one was damaged afterwards; LIGGGHTS may
-    stop, crash or hang on it, hence the timeout (reading one takes about a second)."""
+def restart_step(run_dir: Path, restart: Path) -> Optional[int]:
+    """The step of `restart` if serial LIGGGHTS reads it (inputs/check_restart.in), else None.
+    The decks write every restart under a temporary name first, so a damaged one was damaged
+    afterwards; LIGGGHTS may stop, crash or hang on it, hence the timeout (reading one takes
+    about a second)."""
     command = liggghts_command(INPUTS / "check_restart.in", 1,
                                {"restart_in": restart.relative_to(run_dir)}, log_file="none")
     try:
@@ -138,6 +142,28 @@ def readable_restart(run_dir: Path, restart: Path) -> bool:
                                 errors="replace", stdin=subprocess.DEVNULL,
                                 timeout=RESTART_CHECK_TIMEOUT)
     except subprocess.TimeoutExpired:
-        return False
-    return result.returncode == 0 and "flexchain: restart readable" in result.stdout
+        return None
+    readable = re.search(r"^flexchain: restart readable at step (\d+)$", result.stdout,
+                         re.MULTILINE)
+    return int(readable.group(1)) if result.returncode == 0 and readable else None
+
+
+def loop_state(restart: Path, step: int) -> Optional[dict]:
+    """The deck variables that continue the phase's loop of a periodic restart (written at
+    `step`) where it stopped: {} for a phase boundary's restart, None when the state beside the
+    restart (inputs/run_until_rest.in) is missing or of another step (a write interrupted
+    between the two files)."""
+    periodic = re.fullmatch(r"(\w+)\.[ab]\.restart", restart.name)
+    if not periodic:
+        return {}
+    try:
+        state = dict(line.split() for line in restart.with_suffix(".state").read_text()
+                     .splitlines())
+    except (OSError, ValueError):
+        return None
+    if state.get("step") != str(step) or not {"checks_done", "rest_prev"} <= state.keys():
+        return None
+    phase = periodic.group(1)
+    return {f"{phase}_checks_done": state["checks_done"],
+            f"{phase}_rest_prev": state["rest_prev"]}
 

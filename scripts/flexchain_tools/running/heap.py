@@ -28,8 +28,8 @@ from flexchain_tools.measure.repose_report import analyse_dump
 from flexchain_tools.model.chain_builder import bead_volume
 from flexchain_tools.model.heap_case import HeapCase, PourGeometry, case_record
 from flexchain_tools.model.presets import bead_diameter
-from flexchain_tools.running.deck_runner import (liggghts_version, next_log_name, readable_restart,
-                                                 resume_points, run_deck)
+from flexchain_tools.running.deck_runner import (liggghts_version, loop_state, next_log_name,
+                                                 restart_step, resume_points, run_deck)
 from flexchain_tools.running.heap_prepare import prepare
 from flexchain_tools.running.provenance import code_version, combined, describe, same_version
 from flexchain_tools.running.run_lock import LOCK_NAME, RunLock
@@ -117,11 +117,18 @@ def _resume_point(case: HeapCase, out_dir: Path, code: dict, allow_mixed: bool):
     _check_same_code(stored.get("code"), code, out_dir, "prepared", allow_mixed)
     start = {}
     for phase, restart in resume_points(out_dir, case.protocol):
-        if readable_restart(out_dir, restart):
-            start = {"from_restart": 1, "start_phase": phase,
-                     "restart_in": restart.relative_to(out_dir)}
-            break
-        print(f"flexchain heap: skipped {restart}: LIGGGHTS cannot read it", file=sys.stderr)
+        step = restart_step(out_dir, restart)
+        if step is None:
+            print(f"flexchain heap: skipped {restart}: LIGGGHTS cannot read it", file=sys.stderr)
+            continue
+        state = loop_state(restart, step)
+        if state is None:
+            print(f"flexchain heap: skipped {restart}: no loop state of its step {step} beside "
+                  "it", file=sys.stderr)
+            continue
+        start = {"from_restart": 1, "start_phase": phase,
+                 "restart_in": restart.relative_to(out_dir), **state}
+        break
     return stored["prepared"], start, stored.get("code")
 
 
