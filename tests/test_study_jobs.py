@@ -92,6 +92,21 @@ def test_heaps_per_hour_stores_the_faster_layout_that_studies_then_use(tmp_path,
     assert "scripts/flexchain heaps-per-hour` measures" in capsys.readouterr().err
 
 
+def test_heaps_per_hour_times_the_case_it_is_given(tmp_path, monkeypatch, two_cores, capsys):
+    heaps = TimedHeaps(pile, lambda nprocs: 0.0)
+    monkeypatch.setattr(heaps_per_hour, "run_heap", heaps)
+    assert main(["heaps-per-hour", "--preset", "quick", "--protocol", "lift", "-M", "1",
+                 "--tube-diameter", "16", "--aspect-ratio", "2", "--lift-speed", "0.04",
+                 "--seed", "5", "--heaps", "2", "--out", str(tmp_path / "hph")]) == 0
+    stored = json.loads(layout.layout_path().read_text())
+    assert stored["case"] == "lift-M1-mu0.3-quick-N829-v0.04-D16mm-seed5-x2"
+    cases = [call[0] for call in heaps.calls]
+    assert {(c.protocol, c.chain_length, c.tube_diameter, c.preset.lift_speed) for c in cases} == {
+        ("lift", 1, 0.016, 0.04)}
+    assert sorted(c.seed for c in cases) == [5, 5, 6, 6]
+    assert "2 heaps of lift-M1-mu0.3-quick-N829-v0.04-D16mm-seed5-x2 (seeds 5-6" in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("options, message", [
     (["--jobs", 0], "--jobs must be at least 1, got 0"),
     (["--np", 0], "--np must be at least 1, got 0"),

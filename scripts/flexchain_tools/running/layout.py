@@ -18,6 +18,7 @@ from pathlib import Path
 from flexchain_tools.core.atomic import write_text_atomic
 from flexchain_tools.core.cache import cache_root
 from flexchain_tools.core.errors import UserError
+from flexchain_tools.model.heap_case import case_name
 from flexchain_tools.running.heap_runners import LocalRunner, Task
 
 FALLBACK = (1, 2)           # jobs, ranks: without a measurement of this machine
@@ -131,7 +132,8 @@ def store_layout(rows, case, heaps) -> dict:
     """Write the fastest of `rows` to layout.json (atomically); returns what was stored."""
     best = max(rows, key=lambda row: row["heaps_per_hour"])
     stored = {"cpu_model": cpu_model(), "cores": usable_cores(), "jobs": best["jobs"],
-              "np": best["np"], "preset": case.preset.name, "heaps": heaps,
+              "np": best["np"], "case": case_name(case, replicas=heaps), "preset": case.preset.name,
+              "heaps": heaps,
               "measured": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "layouts": rows}
     layout_path().parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(layout_path(), json.dumps(stored, indent=2) + "\n")
