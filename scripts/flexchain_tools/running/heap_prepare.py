@@ -52,7 +52,9 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                          settle_kn=settle.kn, settle_dt=settle.dt,
                          max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
                          max_rest_time=p.max_rest_time)
-        z_range = (-0.005, 2 * tube_height + 2 * d0)
+        # The tube is no part of the domain: the box's top need only clear the fill, with room
+        # for a bead thrown up as the fill falls.
+        z_range = (-0.005, 1.1 * tube_height + 2 * d0)
         max_steps = (p.max_settle_time / settle.dt
                      + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
     elif case.protocol == "funnel":
