@@ -27,6 +27,8 @@ CASE = ["--protocol", "lift", "--preset", "quick", "--chain-length", 12, "--mu",
 CASES = {"lift": CASE, "pour": ["--protocol", "pour", "--preset", "quick", "--np", 2]}
 # What a prepared run folder holds (heap --prepare-only) besides its run.lock.
 PREPARED = ("case.json", "deck.vars", "chains.data", "*.stl")
+# The snapshot folders that a run fills as it goes.
+SNAPSHOTS = ("dump", "vtk", "links")
 RESUME_TIMEOUT = 1800   # s: the quick pour takes about 4 minutes on 2 ranks
 
 
@@ -180,12 +182,19 @@ def test_a_run_resumed_from_any_of_its_restarts_ends_in_the_same_final_dump(prot
     assert len(points) >= {"pour": 2, "lift": 4}[protocol], f"too few restarts: {list(points)}"
     differ = []
     for label, (files, written) in points.items():
-        # the folder of a run killed right after it wrote this restart, with no other restart
+        # the folder of a run killed right after it wrote this restart, with no other restart:
+        # its prepared files and the snapshots it had written by then
         out = tmp_path / label
         out.mkdir()
         for pattern in PREPARED:
             for path in run.glob(pattern):
                 shutil.copy2(path, out)
+        written_at = max(source.stat().st_mtime_ns for source in files.values())
+        for folder in SNAPSHOTS:
+            (out / folder).mkdir()
+            for path in (run / folder).iterdir():
+                if path.stat().st_mtime_ns <= written_at:
+                    shutil.copy2(path, out / folder)
         (out / "log.liggghts").write_text(log_until(log, written))
         (out / "restart").mkdir()
         for name, source in files.items():
