@@ -1,5 +1,5 @@
 """Give the committed rows of a study the run and measure identities of this code, where they are
-this code's heaps (docs/validation.md, "Code versions of the committed studies").
+this code's heaps (docs/validation.md, "Code versions").
 
     .venv/bin/python scripts/restamp_validation.py docs/validation/<study> [...]
 
