@@ -6,6 +6,7 @@ import shutil
 import pandas as pd
 import pytest
 
+from flexchain_tools.core.checkout import REPO_ROOT
 from flexchain_tools.cli import main
 from flexchain_tools.studies import replicas
 from flexchain_tools.studies.transition import critical_aspect_ratios
@@ -97,3 +98,18 @@ def test_validation_plots_redraws_every_study_from_its_raw_results(tmp_path, mon
 def test_validation_plots_of_a_folder_without_results_is_an_error(tmp_path, capsys):
     assert main(["validation-plots", str(tmp_path)]) == 2
     assert "holds no study results" in capsys.readouterr().err
+
+
+def test_validation_plots_redraws_the_committed_studies(tmp_path, capsys):
+    # their results.csv predate some of today's columns (e.g. tube_diameter_m)
+    studies = tmp_path / "validation"
+    raw = ("results.csv", "transition.csv", "calibration.json", "command.txt")
+    for path in (REPO_ROOT / "docs" / "validation").rglob("*"):
+        if path.name in raw:
+            (studies / path.parent.name).mkdir(parents=True, exist_ok=True)
+            shutil.copy2(path, studies / path.parent.name / path.name)
+    assert main(["validation-plots", str(studies)]) == 0
+    drawn = capsys.readouterr().out.split()
+    expected = {studies / path.parent.name / "repose_vs_M.png"
+                for path in (REPO_ROOT / "docs" / "validation").glob("*/results.csv")}
+    assert expected and expected <= {type(studies)(p) for p in drawn}

@@ -221,8 +221,8 @@ def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
 
 
 def varied(results: pd.DataFrame) -> list:
-    """The grid columns that take more than one value."""
-    return [c for c in PLOTTED if results[c].nunique(dropna=True) > 1]
+    """The grid columns that take more than one value (a study older than a column has none)."""
+    return [c for c in PLOTTED if c in results and results[c].nunique(dropna=True) > 1]
 
 
 def varied_apart_from(results: pd.DataFrame, x: str) -> list:
