@@ -189,7 +189,11 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False,
     if resume and (out_dir / "summary.json").is_file():
         summary = json.loads((out_dir / "summary.json").read_text())
         _check_same_case(summary["inputs"], case, out_dir)
-        now = code_version(out_dir, deck_of(case), summary["inputs"].get("variables", {}))
+        # a summary without the deck's variables (one written by a stand-in, or by a code that
+        # did not record them) is compared with what this code would prepare for the case
+        variables = summary["inputs"].get("variables")
+        now = (code_version(out_dir, deck_of(case), variables) if variables
+               else expected_version(case))
         _check_same_code(summary.get("code"), now, out_dir, "made", allow_mixed)
         return summary
     if out_dir.exists() and not (force or resume):
