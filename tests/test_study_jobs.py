@@ -104,7 +104,8 @@ def test_heaps_per_hour_times_the_case_it_is_given(tmp_path, monkeypatch, two_co
     assert {(c.protocol, c.chain_length, c.tube_diameter, c.preset.lift_speed) for c in cases} == {
         ("lift", 1, 0.016, 0.04)}
     assert sorted(c.seed for c in cases) == [5, 5, 6, 6]
-    assert "2 heaps of lift-M1-mu0.3-quick-N829-v0.04-D16mm-seed5-x2 (seeds 5-6" in capsys.readouterr().out
+    assert ("2 heaps of lift-M1-mu0.3-quick-N829-v0.04-D16mm-seed5-x2 (seeds 5-6"
+            in capsys.readouterr().out)
 
 
 @pytest.mark.parametrize("options, message", [

@@ -104,10 +104,10 @@ def test_validation_plots_redraws_the_committed_studies(tmp_path, capsys):
     # their results.csv predate some of today's columns (e.g. tube_diameter_m)
     studies = tmp_path / "validation"
     raw = ("results.csv", "transition.csv", "calibration.json", "command.txt")
-    for path in (REPO_ROOT / "docs" / "validation").rglob("*"):
-        if path.name in raw:
+    for name in raw:
+        for path in (REPO_ROOT / "docs" / "validation").glob(f"*/{name}"):
             (studies / path.parent.name).mkdir(parents=True, exist_ok=True)
-            shutil.copy2(path, studies / path.parent.name / path.name)
+            shutil.copy2(path, studies / path.parent.name / name)
     assert main(["validation-plots", str(studies)]) == 0
     drawn = capsys.readouterr().out.split()
     expected = {studies / path.parent.name / "repose_vs_M.png"

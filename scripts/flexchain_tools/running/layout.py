@@ -132,8 +132,8 @@ def store_layout(rows, case, heaps) -> dict:
     """Write the fastest of `rows` to layout.json (atomically); returns what was stored."""
     best = max(rows, key=lambda row: row["heaps_per_hour"])
     stored = {"cpu_model": cpu_model(), "cores": usable_cores(), "jobs": best["jobs"],
-              "np": best["np"], "case": case_name(case, replicas=heaps), "preset": case.preset.name,
-              "heaps": heaps,
+              "np": best["np"], "case": case_name(case, replicas=heaps),
+              "preset": case.preset.name, "heaps": heaps,
               "measured": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "layouts": rows}
     layout_path().parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(layout_path(), json.dumps(stored, indent=2) + "\n")
