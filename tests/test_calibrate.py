@@ -146,7 +146,24 @@ def test_the_command_calibrates_through_sweep_cases_and_resumes(tmp_path, monkey
     assert json.loads((out / "calibration.json").read_text()) == calibration
 
 
+def test_a_round_trip_records_the_known_mu_and_whether_it_was_recovered(tmp_path, monkeypatch,
+                                                                        capsys):
+    monkeypatch.setattr(replicas, "run_heap", FakeHeaps(heap_angle))
+    # the fake heaps' mean angle over seeds 1-3 at mu = 0.5 is 20 + 30 x 0.5 = 35 deg
+    for known, recovered in ((0.5, True), (0.3, False)):
+        out = tmp_path / f"round-trip-{known}"
+        assert main(["calibrate", "--preset", "quick", "--chain-length", "1", "--target-angle",
+                     "35", "--known-mu", str(known), "--out", str(out)]) == 0
+        calibration = json.loads((out / "calibration.json").read_text())
+        assert calibration["mu"] == pytest.approx(0.5, abs=calibration["mu_uncertainty"])
+        assert calibration["known_mu"] == known
+        assert calibration["known_mu_recovered"] is recovered
+        assert ("recovers" if recovered else "misses") in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("options, message", [
+    (["--target-angle", "26", "--known-mu", "1.5"],
+     "--known-mu must lie in the --mu-range [0.05, 1], got 1.5"),
     (["--target-angle", "26", "--replicas", "1"],
      "--replicas must be an integer >= 2 (a calibration needs a standard error), got 1"),
     (["--target-angle", "abc"], "--target-angle must be angles in degrees between 0 and 90"),

@@ -111,6 +111,22 @@ def test_a_sweep_with_fewer_cases_keeps_the_others_in_results_csv(tmp_path, fake
     assert aggregates.loc[1, "n_replicas"] == 1 and aggregates.loc[12, "n_replicas"] == 2
 
 
+def test_a_lift_at_a_tube_diameter_reports_its_lift_to_collapse_time_ratio(tmp_path, fake):
+    out = tmp_path / "ratio"
+    assert main(["sweep", "--protocol", "lift", "--tube-diameter", "16", "--aspect-ratio", "4",
+                 "-M", "1", "--lift-speed", "0.04", "0.01", "--replicas", "2",
+                 "--out", str(out)]) == 0
+    results = pd.read_csv(out / "results.csv")
+    for speed in (0.04, 0.01):
+        rows = results[results["lift_speed"] == speed]
+        # the tube rises by the settled height H = (H/D) D in H / v; a column of H falls in
+        # sqrt(H / g): the fake's columns settle at the case's H/D, about 4, in a 16 mm tube
+        height = rows["settled_aspect_ratio"].to_numpy() * 0.016
+        expected = (height / speed) / np.sqrt(height / 9.81)
+        assert rows["lift_to_collapse_ratio"].tolist() == pytest.approx(expected.tolist())
+    assert results["lift_to_collapse_ratio"].max() == pytest.approx(79.2, abs=0.3)
+
+
 def test_the_grid_is_the_product_of_every_list(tmp_path, fake):
     out = tmp_path / "grid"
     assert sweep(out, "--chain-length", 12, "--beads", 720, 1440, "--lift-speed", 0.1, 0.2,

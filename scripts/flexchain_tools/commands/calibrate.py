@@ -43,6 +43,10 @@ def register(subparsers):
     parser.add_argument("--max-evaluations", type=int, default=MAX_EVALUATIONS, metavar="N",
                         help=f"most values of mu to try, the two ends included (default "
                              f"{MAX_EVALUATIONS})")
+    parser.add_argument("--known-mu", type=float, metavar="MU",
+                        help="a round trip: the target angles were measured at this mu; "
+                             "calibration.json records it and whether the calibrated mu "
+                             "recovers it within its uncertainty")
     parser.set_defaults(func=run)
 
 
@@ -71,6 +75,9 @@ def run(args, extra):
     low, high = args.mu_range
     if not 0 <= low < high <= 10:
         raise UserError(f"--mu-range must satisfy 0 <= LOW < HIGH <= 10, got {low:g} {high:g}")
+    if args.known_mu is not None and not low <= args.known_mu <= high:
+        raise UserError(f"--known-mu must lie in the --mu-range [{low:g}, {high:g}], got "
+                        f"{args.known_mu:g}")
     if args.max_evaluations < 2:
         raise UserError(f"--max-evaluations must be at least 2 (the range's ends), got "
                         f"{args.max_evaluations}")
@@ -97,6 +104,8 @@ def run(args, extra):
     calibration = calibrate(evaluate, args.chain_length, targets, (low, high),
                             args.max_evaluations)
     calibration["replicas"] = args.replicas
+    if args.known_mu is not None:
+        calibration.update(round_trip(calibration, args.known_mu))
     write_text_atomic(out / "calibration.json", json.dumps(calibration, indent=2) + "\n")
     plot_calibration(calibration, out / "calibration.png")
     print(f"{calibration['status']}: {calibration['message']}")
@@ -106,8 +115,21 @@ def run(args, extra):
               + (f" +- {uncertainty:.2g}" if uncertainty is not None else "")
               + f" after {calibration['n_evaluations']} values of mu, "
                 f"{calibration['n_runs']} heap runs")
+    if args.known_mu is not None:
+        print(f"round trip: the targets were measured at mu = {args.known_mu:g}, which the "
+              f"calibration {'recovers' if calibration['known_mu_recovered'] else 'misses'}"
+              " within its uncertainty")
     print(f"results: {out / 'calibration.json'}, {out / 'calibration.png'}")
     return 0 if calibration["status"] in ("converged", "resolution") else 1
+
+
+def round_trip(calibration: dict, known_mu: float) -> dict:
+    """The known mu of a round trip and whether the calibrated mu is within its uncertainty of
+    it (False when the calibration gave no mu or no uncertainty)."""
+    mu, uncertainty = calibration["mu"], calibration["mu_uncertainty"]
+    recovered = (mu is not None and uncertainty is not None
+                 and abs(mu - known_mu) <= uncertainty)
+    return {"known_mu": known_mu, "known_mu_recovered": recovered}
 
 
 def estimate(row) -> Estimate:

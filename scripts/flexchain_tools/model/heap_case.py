@@ -9,7 +9,7 @@ import numpy as np
 
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.chain_builder import bead_volume
-from flexchain_tools.model.presets import (PRESETS, Preset, bead_density, bead_diameter,
+from flexchain_tools.model.presets import (PRESETS, Preset, bead_density, bead_diameter, gravity,
                                            with_stiffness)
 
 PROTOCOLS = ("lift", "pour", "funnel")
@@ -393,6 +393,13 @@ def lift_tube_radius(n_beads: int, aspect_ratio: float, chain_length: int) -> fl
         radius = tube_radius(n_beads, aspect_ratio, settled_packing(chain_length, radius))
     return radius
 
+
+def lift_to_collapse_ratio(settled_height: float, lift_speed: float) -> float:
+    """How slow a lift is for its column: the time the tube takes to rise by the settled height H,
+    H / v, over the column's collapse time sqrt(H / g), the time scale of a column's own fall;
+    so sqrt(g H) / v. The model's source calls a lift quasi-static by this ratio; its lifts at
+    1 mm/s of columns from a few cm to 1.6 m tall are at 350 to 2,500."""
+    return math.sqrt(gravity() * settled_height) / lift_speed
 
 
 def case_record(case: HeapCase) -> dict:

@@ -18,7 +18,7 @@ from flexchain_tools.model.model_settings import read_model_settings
 @functools.lru_cache(maxsize=None)
 def _model_bead() -> tuple:
     settings = read_model_settings()
-    return settings["d0"], settings["density"]
+    return settings["d0"], settings["density"], settings["gravity"]
 
 
 def bead_diameter() -> float:
@@ -30,6 +30,11 @@ def bead_diameter() -> float:
 def bead_density() -> float:
     """The beads' density (kg/m^3) of inputs/model.settings."""
     return _model_bead()[1]
+
+
+def gravity() -> float:
+    """The acceleration of gravity (m/s^2) of inputs/model.settings."""
+    return _model_bead()[2]
 # The lift deck's settle: the loose fill falls and comes to rest at SETTLE_KN (with the time step
 # that it allows), then relaxes at the run's own stiffness for up to MAX_RELAX_TIME.
 SETTLE_KN = 1.0e4       # N/m

@@ -22,7 +22,8 @@ from flexchain_tools.core.atomic import atomic_path
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.repose import PILE, REGIMES
 from flexchain_tools.measure.run_folder import load_results
-from flexchain_tools.model.heap_case import HeapCase, case_name, make_case
+from flexchain_tools.model.heap_case import (HeapCase, case_name, lift_to_collapse_ratio,
+                                            make_case)
 from flexchain_tools.running.heap import expected_version, recorded_version
 from flexchain_tools.running.heap_runners import LocalRunner
 from flexchain_tools.running.provenance import (CODE_COLUMNS, MIXED, describe, same_version,
@@ -36,7 +37,8 @@ GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_spe
 RESULT_COLUMNS = GRID_COLUMNS + [
     "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
-    "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing", "height_m",
+    "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing",
+    "lift_to_collapse_ratio", "height_m",
     "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
     "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
     "regime_reason", "run_dir", "error", *CODE_COLUMNS]
@@ -72,6 +74,16 @@ def grid_key(values: dict) -> tuple:
 
 def _value(v):
     return None if isinstance(v, float) and math.isnan(v) else v
+
+
+def collapse_ratio(row: dict):
+    """lift_to_collapse_ratio of a lift row at a given tube diameter (its settled height is its
+    settled H/D times D); None for other rows, whose settled height the row does not hold."""
+    if (row.get("protocol") != "lift" or _value(row.get("tube_diameter_m")) is None
+            or _value(row.get("settled_aspect_ratio")) is None):
+        return None
+    return lift_to_collapse_ratio(row["settled_aspect_ratio"] * row["tube_diameter_m"],
+                                  row["lift_speed"])
 
 
 def _flag(v):
@@ -203,8 +215,9 @@ def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
     """Write out_dir/results.csv: `results` and the rows of an earlier results.csv there for
     cases that `results` does not hold (a study continued with other cases keeps them all, and
     the columns they have beyond RESULT_COLUMNS, such as a code_note); then draw the plots
-    (draw_sweep_plots, which mark the cases of another version than this code). Each file whole
-    or not at all. Returns the table."""
+    (draw_sweep_plots, which mark the cases of another version than this code). Every lift row
+    at a tube diameter, kept ones included, gets its lift_to_collapse_ratio. Each file whole or
+    not at all. Returns the table."""
     out_dir = Path(out_dir)
     if (out_dir / "results.csv").is_file():
         earlier = load_results(out_dir)
@@ -214,6 +227,8 @@ def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
             extra = [c for c in kept.columns if c not in RESULT_COLUMNS]
             results = pd.concat([kept.reindex(columns=RESULT_COLUMNS + extra), results],
                                 ignore_index=True)
+    results = results.assign(lift_to_collapse_ratio=[
+        collapse_ratio(row) for row in results.to_dict("records")])
     with atomic_path(out_dir / "results.csv") as path:
         results.to_csv(path, index=False)
     draw_sweep_plots(results, out_dir)
