@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 from flexchain_tools.cli import main
+from flexchain_tools.core.errors import UserError
 from flexchain_tools.studies import replicas
 from flexchain_tools.studies.calibrate import Estimate, calibrate
 from study_fakes import FakeHeaps
@@ -93,12 +94,41 @@ def test_several_chain_lengths_share_one_mu_by_weighted_least_squares():
     assert residuals["4"] == pytest.approx(offsets[4] + 20 * expected - 38.0)
 
 
+def test_an_end_without_piles_moves_halfway_in_until_its_heaps_are_piles():
+    """Free beads at low mu spread into a layer, which has no angle: the lower end moves to the
+    middle of the range, where the heaps are piles, and the calibration goes on from there."""
+    def evaluate(mu):
+        if mu < 0.2:
+            return [Estimate(1, None, None, 0, 3)]
+        return [Estimate(1, 20.0 + 30.0 * mu, 0.5, 3, 3)]
+    result = calibrate(evaluate, [1], [35.0], (0.05, 1.0))
+    assert result["status"] == "converged" and result["mu"] == pytest.approx(0.5, abs=1e-3)
+    # 0.525 gave 35.75 deg, above the target as 1.0 did: the target lies between the layer at
+    # 0.05 and 0.525, and the middle of that gap (29 deg) brackets it with 1.0
+    tried = [e["mu"] for e in result["evaluations"]]
+    assert tried[:2] == [0.05, 0.288] and {0.525, 1.0} <= set(tried)
+    layer = result["evaluations"][0]["chain_lengths"][0]
+    assert layer["mean_deg"] is None and layer["n_piles"] == 0
+
+
+def test_a_target_beyond_the_piles_that_the_range_gives_is_out_of_reach():
+    def evaluate(mu):          # piles of 40 deg below mu = 0.5, no piles above
+        piles = 3 if mu < 0.5 else 1
+        return [Estimate(24, 40.0, 0.5 if piles > 1 else None, piles, 3)]
+    result = calibrate(evaluate, [24], [45.0])
+    assert result["status"] == "out of reach"
+    assert "(of [0.05, 1]; beyond, the heaps were no piles): the angles reach M = 24: 40.0 to " \
+           "40.0 deg (target 45)" in result["message"]
+    # the piles' end closed in on the onset of the columns at 0.5
+    piles = [e["mu"] for e in result["evaluations"] if e["chain_lengths"][0]["sem_deg"]]
+    assert 0.49 < max(piles) < 0.5
+
+
 def test_heaps_that_are_no_piles_stop_the_calibration_plainly():
     def evaluate(mu):
-        piles = 3 if mu < 0.5 else 1
-        return [Estimate(24, 40.0 if piles > 1 else 41.0, 0.5 if piles > 1 else None, piles, 3)]
-    result = calibrate(evaluate, [24], [45.0])
-    assert result["status"] == "no pile"
+        return [Estimate(24, 41.0, None, 1, 3)]
+    result = calibrate(evaluate, [24], [45.0], max_evaluations=4)
+    assert result["status"] == "no pile" and result["n_evaluations"] == 4
     assert "M = 24 gave 1 pile(s) in 3 replicas" in result["message"]
 
 
@@ -159,6 +189,25 @@ def test_a_round_trip_records_the_known_mu_and_whether_it_was_recovered(tmp_path
         assert calibration["known_mu"] == known
         assert calibration["known_mu_recovered"] is recovered
         assert ("recovers" if recovered else "misses") in capsys.readouterr().out
+
+
+def test_a_heap_that_fails_stops_the_calibration_with_its_error(tmp_path, monkeypatch,
+                                                               capsys):
+    class FailingHeaps(FakeHeaps):
+        def __call__(self, case, run_dir, **options):
+            if case.mu == 1.0 and case.seed == 2:
+                raise UserError("LIGGGHTS stopped: ERROR: Lost atoms (a test failure)")
+            return super().__call__(case, run_dir, **options)
+
+    monkeypatch.setattr(replicas, "run_heap", FailingHeaps(heap_angle))
+    out = tmp_path / "cal"
+    assert main(["calibrate", "--preset", "quick", "--chain-length", "1", "--target-angle", "26",
+                 "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert "at mu = 1, 1 heap(s) failed (seed 2: " in error
+    assert "the calibration stops; the same command continues it once the cause is fixed" in error
+    results = pd.read_csv(out / "results.csv")
+    assert (results["regime"] == "failed").sum() == 1
 
 
 @pytest.mark.parametrize("options, message", [

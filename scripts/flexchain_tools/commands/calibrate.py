@@ -97,6 +97,13 @@ def run(args, extra):
         results = run_sweep(grid_cases(args, mu=mu), out, replicas=args.replicas,
                             runner=runner, allow_mixed=args.allow_mixed)
         write_results(results, out)
+        failed = results[(results["row"] == "replica") & (results["regime"] == "failed")]
+        if not failed.empty:
+            first = failed.iloc[0]
+            raise UserError(f"at mu = {mu:g}, {len(failed)} heap(s) failed (seed "
+                            f"{int(first['seed'])}: {first['error']}; all in "
+                            f"{out / 'results.csv'}): the calibration stops; the same command "
+                            "continues it once the cause is fixed")
         aggregates = results[results["row"] == "aggregate"]
         return [estimate(aggregates[aggregates["chain_length"] == m].iloc[0])
                 for m in args.chain_length]
@@ -135,7 +142,7 @@ def round_trip(calibration: dict, known_mu: float) -> dict:
 def estimate(row) -> Estimate:
     """The Estimate of one aggregate row of results.csv."""
     def number(value):
-        return None if value != value else float(value)       # NaN: none
+        return None if value is None or value != value else float(value)   # None, NaN: none
     return Estimate(chain_length=int(row["chain_length"]),
                     mean_deg=number(row["angle_of_repose_deg"]),
                     sem_deg=number(row["angle_sem_deg"]), n_piles=int(row["n_piles"]),

@@ -9,8 +9,10 @@ test replaces by a stub.
 For one chain length the residual is r(mu) = mean angle - target, with the standard error s of
 the mean over the pile replicas. For several, one mu serves them all: r is the mean of the
 residuals weighted by w_i = 1/s_i^2, and its uncertainty 1/sqrt(sum w_i).
-1. Bracket: r at both ends of the range. Both above zero (or both below) beyond the uncertainty:
-   the target is out of reach; the reachable angles are reported.
+1. Bracket: r at both ends of the range. An end whose heaps are no piles (free beads spread into
+   a layer at low mu) moves halfway towards the other end until they are. Both above zero (or
+   both below) beyond the uncertainty: the target is out of reach; the reachable angles are
+   reported.
 2. Refine: regula falsi with the Illinois rule (an end kept twice in a row has its residual
    halved, so that a curved r(mu) does not stall one end) until |r| <= its uncertainty at the
    new point ("converged"), or the bracket's angle change is within twice the uncertainty
@@ -79,16 +81,17 @@ def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
     """Find the mu whose angles match `targets` (one per chain length); see the module's doc.
     Returns the result: status, message, mu, mu_uncertainty, ..., and every evaluation."""
     c = Calibration(evaluate, chain_lengths, targets)
-    ends = [c.at(mu_range[0]), c.at(mu_range[1])]
-    for point in ends:
+    lo, hi = _pile_ends(c, mu_range, max_evaluations)
+    for point in (lo, hi):
         unusable = [e for e in point["estimates"] if e.sem_deg is None]
         if unusable:
             e = unusable[0]
             return _result(c, "no pile", f"at mu = {point['mu']:g}, M = {e.chain_length} gave "
                            f"{e.n_piles} pile(s) in {e.n_replicas} replicas, fewer than the 2 "
-                           "an uncertainty needs: choose a --mu-range in which the heaps are "
-                           "piles", None)
-    lo, hi = ends
+                           "an uncertainty needs, and no mu between the range's ends that was "
+                           "tried did better: choose a --mu-range in which the heaps are piles",
+                           None)
+    ends = (lo, hi)
     for point in ends:
         if abs(point["residual_deg"]) <= point["uncertainty_deg"]:
             return _result(c, "converged", f"the target lies within the uncertainty at "
@@ -97,8 +100,10 @@ def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
         reach = "; ".join(
             f"M = {m}: {a.mean_deg:.1f} to {b.mean_deg:.1f} deg (target {t:g})"
             for m, t, a, b in zip(c.chain_lengths, c.targets, lo["estimates"], hi["estimates"]))
+        moved = ("" if (lo["mu"], hi["mu"]) == tuple(mu_range) else
+                 f" (of [{mu_range[0]:g}, {mu_range[1]:g}]; beyond, the heaps were no piles)")
         return _result(c, "out of reach", f"the target is out of reach for mu in "
-                       f"[{mu_range[0]:g}, {mu_range[1]:g}]: the angles reach {reach}", None)
+                       f"[{lo['mu']:g}, {hi['mu']:g}]{moved}: the angles reach {reach}", None)
     if lo["residual_deg"] > 0:       # the angle falls with mu: keep lo as the negative end
         lo, hi = hi, lo
     r_lo, r_hi, kept = lo["residual_deg"], hi["residual_deg"], None
@@ -130,6 +135,44 @@ def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
             kept = "lo"
     return _result(c, "not converged", f"{max_evaluations} evaluations did not bring the "
                    "target within the uncertainty", (lo, hi))
+
+
+def _has_angle(point) -> bool:
+    return all(e.sem_deg is not None for e in point["estimates"])
+
+
+def _pile_ends(c: Calibration, mu_range, max_evaluations) -> tuple:
+    """The bracket's ends: the evaluations at the range's ends, where an end whose heaps give
+    no angle (a layer of free beads at low mu, a standing column of chains at high mu) moves
+    halfway towards the other. If both ends then lie on the same side of the target, the
+    target may lie between a moved end and the last mu beyond it without an angle: that gap is
+    halved in turn. Until the ends give angles on both sides, the gap closes to the digits of
+    round_mu, or no evaluation is left."""
+    lo, hi = c.at(mu_range[0]), c.at(mu_range[1])
+    beyond = {}        # by side: the nearest mu on that side whose heaps gave no angle
+    while len(c.points) < max_evaluations:
+        if not _has_angle(lo):
+            beyond["lo"], inner, side = lo, hi, "lo"
+        elif not _has_angle(hi):
+            beyond["hi"], inner, side = hi, lo, "hi"
+        elif (lo["residual_deg"] > 0) == (hi["residual_deg"] > 0) and beyond:
+            side = "lo" if "lo" in beyond else "hi"
+            inner = lo if side == "lo" else hi
+        else:
+            break
+        middle = round_mu((beyond[side]["mu"] + inner["mu"]) / 2)
+        if middle in c.points:
+            break
+        point = c.at(middle)
+        if side == "lo":
+            lo = point if _has_angle(point) or not _has_angle(lo) else lo
+            if not _has_angle(point):
+                beyond["lo"] = point
+        else:
+            hi = point if _has_angle(point) or not _has_angle(hi) else hi
+            if not _has_angle(point):
+                beyond["hi"] = point
+    return lo, hi
 
 
 def least_squares_mu(points, targets) -> tuple:
