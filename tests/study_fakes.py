@@ -24,7 +24,8 @@ class FakeHeaps:
         self.response = response
         self.calls = []
 
-    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False):
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False,
+                 processors=None):
         run_dir = Path(run_dir)
         self.calls.append((case, run_dir, resume))
         if (run_dir / "summary.json").is_file():
@@ -59,7 +60,8 @@ class TimedHeaps(FakeHeaps):
         self.ranks = set()
         self.lock = threading.Lock()
 
-    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False):
+    def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False,
+                 processors=None):
         with self.lock:
             self.running += 1
             self.most_at_once = max(self.most_at_once, self.running)

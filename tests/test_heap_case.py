@@ -5,7 +5,8 @@ import pytest
 
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.heap_case import case_name, case_record, container_radius, make_case
-from flexchain_tools.model.presets import PRESETS, stable_time_step
+from flexchain_tools.model.presets import (LAB_FULL_BEADS, PRESET_PROTOCOLS, PRESETS,
+                                           stable_time_step)
 
 
 @pytest.mark.parametrize("preset, dt", [("quick", 2.6e-6), ("default", 8.1e-6),
@@ -15,7 +16,7 @@ def test_the_presets_time_steps_come_from_the_formula(preset, dt):
 
 
 @pytest.mark.parametrize("protocol", ["lift", "pour", "funnel"])
-@pytest.mark.parametrize("preset", sorted(PRESETS))
+@pytest.mark.parametrize("preset", sorted(set(PRESETS) - set(PRESET_PROTOCOLS)))
 def test_options_equal_to_the_presets_values_are_the_presets_case(protocol, preset):
     own = make_case(protocol, 12, 0.3, preset)
     p = PRESETS[preset]
@@ -42,6 +43,25 @@ def test_every_value_that_differs_from_the_presets_case_is_in_the_name():
     # values that %g would print alike are still told apart
     assert case_name(make_case("lift", 12, 0.3000001, "quick")) != case_name(
         make_case("lift", 12, 0.3, "quick"))
+
+
+def test_the_lab_full_preset_is_the_labs_lift_of_its_mass_in_its_16_mm_cylinder():
+    for chain_length in (1, 12, 24):
+        case = make_case(None, chain_length, 0.3, "lab-full")
+        assert case.protocol == "lift" and case.tube_diameter == 0.016
+        assert case.n_beads == LAB_FULL_BEADS - LAB_FULL_BEADS % chain_length
+        assert case.preset.lift_speed == 0.001
+        # the same case with the preset's values given, and no part of them in its name
+        same = make_case("lift", chain_length, 0.3, "lab-full", beads=case.n_beads,
+                         tube_diameter=0.016, lift_speed=0.001)
+        assert same == case and case_name(same) == f"lift-M{chain_length}-mu0.3-lab-full"
+    # 34,000 beads of M = 12 settle about 100 diameters high in the 16 mm tube (about 1.7 m)
+    assert 90 < make_case(None, 12, 0.3, "lab-full").aspect_ratio < 120
+    # an H/D of its own: the beads follow from it in the preset's tube
+    taller = make_case(None, 12, 0.3, "lab-full", aspect_ratio=20)
+    assert taller.tube_diameter == 0.016 and 6000 < taller.n_beads < 7500
+    with pytest.raises(UserError, match="--preset lab-full is a lift: leave out --protocol pour"):
+        make_case("pour", 12, 0.3, "lab-full")
 
 
 def test_the_presets_beads_are_whole_chains():

@@ -270,12 +270,11 @@ FakeHeaps(lambda c: {{"regime": "pile", "angle": 30 + c.seed + 10 * c.mu}})(case
 """
 
 
-def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_again(
-        slurm, tmp_path, monkeypatch, capsys):
-    """The job array's bookkeeping with a stand-in for heap.sbatch (study_fakes.FakeHeaps writes
-    each task's summary.json): pending, collected, a failed task reported, then resubmitted."""
+@pytest.fixture
+def fake_tasks(slurm, tmp_path, monkeypatch):
+    """Array tasks that run a stand-in for heap.sbatch (study_fakes.FakeHeaps writes each task's
+    summary.json) on the test's cluster; returns a function that waits for the queue to empty."""
     from flexchain_tools.running import slurm_array
-    from flexchain_tools.cli import main
     fake = tmp_path / "fake_heap.py"
     fake.write_text(FAKE_HEAP.format(scripts=str(REPO_ROOT / "scripts"),
                                      tests=str(REPO_ROOT / "tests")))
@@ -283,9 +282,6 @@ def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_aga
     script.write_text(FAKE_TASK.format(python=sys.executable, fake=fake))
     monkeypatch.setattr(slurm_array, "BATCH_SCRIPT", script)
     monkeypatch.setenv("SLURM_CONF", str(slurm.conf))
-    out = tmp_path / "sweep"
-    command = ["sweep", "--preset", "quick", "--chain-length", "12", "--mu", "0.3", "0.5",
-               "--replicas", "2", "--np", "1", "--slurm", "--out", str(out)]
 
     def wait_for_the_queue():
         deadline = time.monotonic() + 300
@@ -293,6 +289,18 @@ def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_aga
             assert time.monotonic() < deadline, slurm.logs()
             time.sleep(1)
 
+    return wait_for_the_queue
+
+
+def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_again(
+        fake_tasks, tmp_path, capsys):
+    """The job array's bookkeeping: pending, collected, a failed task reported, then
+    resubmitted."""
+    from flexchain_tools.cli import main
+    out = tmp_path / "sweep"
+    command = ["sweep", "--preset", "quick", "--chain-length", "12", "--mu", "0.3", "0.5",
+               "--replicas", "2", "--np", "1", "--slurm", "--out", str(out)]
+    wait_for_the_queue = fake_tasks
     assert main(command) == 0
     assert "submitted 4 heap(s) as SLURM job array" in capsys.readouterr().out
     wait_for_the_queue()
@@ -308,6 +316,26 @@ def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_aga
     wait_for_the_queue()
     assert main(command) == 1                               # and fails again, alone
     assert len(json.loads((out / "slurm" / "tasks.json").read_text())) == 4
+
+
+def test_a_heap_runs_as_a_job_array_with_its_processor_grids(fake_tasks, tmp_path, capsys):
+    from flexchain_tools.cli import main
+    out = tmp_path / "heap"
+    command = ["heap", "--protocol", "lift", "--preset", "quick", "--replicas", "2", "--np", "1",
+               "--processors", "1x1x1", "--slurm", "--out", str(out)]
+    assert main(command) == 0
+    assert "submitted 2 heap(s) as SLURM job array" in capsys.readouterr().out
+    tasks = (out / "slurm" / "array-1.tasks").read_text().splitlines()
+    assert len(tasks) == 2 and all("--processors 1x1x1 --out" in line for line in tasks)
+    fake_tasks()
+    assert main(command) == 0                               # collects
+    printed = capsys.readouterr().out
+    # the stand-in's angles: 30 + seed + 10 mu for seeds 1 and 2
+    assert "angle of repose over 2 pile replicas: 34.50 +- 0.50 deg" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["seed"] for r in summary["replicas"]] == [1, 2]
+    assert main([*command, "--force"]) == 2
+    assert "--slurm with --force would replace the run folder" in capsys.readouterr().err
 
 
 NO_CONTROLLER = """#!/bin/sh

@@ -8,12 +8,14 @@
 #   sbatch -n 32 --export=ALL,PRESET=paper,CHAIN_LENGTH=12,MU=0.3 inputs/slurm/heap.sbatch
 #
 # Environment variables (all optional; the defaults are those of `flexchain heap`):
-#   PRESET          quick | default | paper                       (default default)
+#   PRESET          quick | default | paper | lab-full            (default default)
 #   CHAIN_LENGTH    beads per chain M                             (default 12)
 #   MU              friction coefficient mu_s = mu_r              (default 0.3)
-#   PROTOCOL        pour | lift                                   (default pour)
+#   PROTOCOL        pour | lift | funnel                 (default pour, or the preset's)
 #   SEED            seed of the chain builder                     (default 1)
 #   KN              contact stiffness k_n (N/m) instead of the preset's
+#   PROCESSORS      processor grids, as heap --processors: "PXxPYxPZ" or, for the lift, per
+#                   phase, e.g. "settle=1x1x64 lift=2x2x16 rest=8x8x1" (docs/cluster.md)
 #   RUN_DIR         the run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset> in the
 #                   repository, as scripts/flexchain heap)
 #   FLEXCHAIN_REPO  the repository (default: the folder the job was submitted from)
@@ -36,8 +38,11 @@ if [ -n "${TASK_FILE:-}" ]; then
   eval "options=($line)"       # written with Python's shlex.join
 else
   options=(--preset "${PRESET:-default}" --chain-length "${CHAIN_LENGTH:-12}" --mu "${MU:-0.3}"
-           --protocol "${PROTOCOL:-pour}" --seed "${SEED:-1}")
+           --seed "${SEED:-1}")
+  if [ -n "${PROTOCOL:-}" ]; then options+=(--protocol "$PROTOCOL"); fi
   if [ -n "${KN:-}" ]; then options+=(--kn "$KN"); fi
+  # shellcheck disable=SC2206  # one option value per grid
+  if [ -n "${PROCESSORS:-}" ]; then options+=(--processors $PROCESSORS); fi
   if [ -n "${RUN_DIR:-}" ]; then options+=(--out "$RUN_DIR"); fi
 fi
 exec "$repo/.venv/bin/flexchain" heap "${options[@]}" --np "${SLURM_NTASKS:-1}" --resume

@@ -10,7 +10,10 @@ from flexchain_tools.model.heap_case import (BASES, DEFAULT_PROTOCOL, FUNNEL_MOU
 from flexchain_tools.model.presets import PRESETS
 from flexchain_tools.running.heap import create_run_folder, run_heap
 from flexchain_tools.running.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
+from flexchain_tools.running.processors import (deck_variables, parse_processors,
+                                                processors_options)
 from flexchain_tools.running.run_lock import RunLock
+from flexchain_tools.running.slurm_array import SlurmRunner, require_sbatch
 from flexchain_tools.studies.replicas import run_replicas
 
 # The options of a case that a sweep takes as lists (its grid is their product), with the
@@ -37,18 +40,21 @@ def add_case_options(parser, lists=(), without=()):
     option("mu", "--mu", type=float, default=0.3,
            help="friction coefficient mu_s = mu_r of beads and walls (default 0.3)")
     if "protocol" not in without:
-        parser.add_argument("--protocol", choices=PROTOCOLS, default=DEFAULT_PROTOCOL,
+        parser.add_argument("--protocol", choices=PROTOCOLS,
                             help=f"pour: from a hopper through a wide funnel onto a finite "
                                  f"disk with a rough layer of fixed beads (ours); lift: settle "
                                  f"in a tube on a plate and lift the tube; funnel: the lab's "
                                  f"funnel, a {1e3 * FUNNEL_MOUTH_DIAMETER:g} mm mouth that rises "
                                  f"with the heap, {1e2 * FUNNEL_TIP_GAP:g} cm above its top, onto "
                                  f"a plate (the lift and the funnel are the model's source's "
-                                 f"protocols; default {DEFAULT_PROTOCOL}); see docs/heaps.md")
+                                 f"protocols; default {DEFAULT_PROTOCOL}, or the preset's: "
+                                 f"lab-full is a lift); see docs/heaps.md")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (720 beads at 1e5 N/m), default (4,800 beads, 9,600 at "
                              "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
-                             "for a cluster); see docs/heaps.md")
+                             "for a cluster), lab-full (the lab's experiment: a lift of 34,000 "
+                             "beads in its 16 mm cylinder at 1 mm/s, for a cluster, "
+                             "docs/cluster.md); see docs/heaps.md")
     option("beads", "--beads", type=int, metavar="N",
            help="number of beads instead of the preset's: a whole number of chains, a "
                 "multiple of M")
@@ -133,6 +139,17 @@ def register(subparsers):
     parser.add_argument("--prepare-only", action="store_true",
                         help="only build the run folder (chains, meshes, deck.vars) and print "
                              "the mpirun line that runs it, e.g. for a batch script of your own")
+    parser.add_argument("--processors", nargs="+", metavar="[PHASE=]PXxPYxPZ",
+                        help="LIGGGHTS's processor grid, px x py x pz bricks, one per rank "
+                             "(default: LIGGGHTS chooses px x py x 1); for the lift also per "
+                             "phase, e.g. settle=1x1x16 lift=2x2x4 rest=4x4x1: a phase with a "
+                             "grid of its own starts again from the restart of the phase "
+                             "before on it (docs/cluster.md)")
+    parser.add_argument("--slurm", action="store_true",
+                        help="run the heap (its --replicas) as a SLURM job array of "
+                             "inputs/slurm/heap.sbatch on --np ranks each, in <out>/seed<S>, and "
+                             "return; the same command again collects the result once the jobs "
+                             "are done (docs/slurm.md)")
     parser.set_defaults(func=run)
 
 
@@ -145,17 +162,30 @@ def run(args, extra):
         raise UserError(f"--np must be at least 1, got {args.nprocs}")
     check_replicas(args.replicas)
     case = case_from_args(args)
+    processors = parse_processors(args.processors, case.protocol, args.nprocs)
     out = args.out or default_out(case, args.replicas)
     if args.prepare_only:
-        if args.replicas != 1:
-            raise UserError("--prepare-only prepares one run folder: leave out --replicas")
+        if args.replicas != 1 or args.slurm:
+            raise UserError("--prepare-only prepares one run folder: leave out --replicas "
+                            "and --slurm")
         with RunLock(out):
             create_run_folder(case, out, force=args.force)
-        print_how_to_run(out, args.protocol, args.nprocs)
+        print_how_to_run(out, case.protocol, args.nprocs, processors)
         return 0
-    if args.replicas == 1:
+    if args.slurm:
+        if args.force:
+            raise UserError("--slurm with --force would replace the run folder at every call, "
+                            "the one that collects the results too: remove the folder instead")
+        require_sbatch()
+        summary = run_replicas(case, out, args.replicas, nprocs=args.nprocs, resume=True,
+                               allow_mixed=args.allow_mixed,
+                               runner=SlurmRunner(out, args.nprocs,
+                                                  options=processors_options(processors)),
+                               processors=processors)
+        print_replicas(summary)
+    elif args.replicas == 1:
         summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume,
-                           allow_mixed=args.allow_mixed)
+                           allow_mixed=args.allow_mixed, processors=processors)
         print_outputs(summary["outputs"])
         print(json.dumps(summary["outputs"], indent=2))
         timings = summary["timings"]
@@ -163,23 +193,32 @@ def run(args, extra):
               f"{args.nprocs} rank(s), {timings['bead_steps_per_s']:.3g} bead-steps/s")
     else:
         summary = run_replicas(case, out, args.replicas, nprocs=args.nprocs, force=args.force,
-                               resume=args.resume, allow_mixed=args.allow_mixed)
-        for record in summary["replicas"]:
-            print(f"seed {record['seed']}: ", end="")
-            print_outputs(record)
-        print_aggregate(summary["aggregate"])
-        if summary.get("failed"):
-            print(f"failed replicas: {summary['failed']}")
-            return 1
+                               resume=args.resume, allow_mixed=args.allow_mixed,
+                               processors=processors)
+        print_replicas(summary)
+    if summary.get("failed"):
+        print(f"failed replicas: {summary['failed']}")
+        return 1
     print(f"run folder: {out}")
     return 0
 
 
-def print_how_to_run(folder, protocol, nprocs):
-    """What --prepare-only prints: the folder, the line that runs its deck, the measurement."""
+def print_replicas(summary):
+    for record in summary["replicas"]:
+        print(f"seed {record['seed']}: ", end="")
+        print_outputs(record)
+    print_aggregate(summary["aggregate"])
+
+
+def print_how_to_run(folder, protocol, nprocs, processors=None):
+    """What --prepare-only prints: the folder, the line that runs its deck (on the processor
+    grids, if given), the measurement."""
     launcher = " ".join(mpirun_prefix(nprocs) + [str(LIGGGHTS_BINARY)])
+    grids = "".join(f" -var {name} {value}"
+                    for name, value in deck_variables(processors or {}).items())
     print(f"prepared {folder}; run it with:")
-    print(f"  cd {folder} && {launcher} -in {INPUTS / f'in.heap_{protocol}'} $(cat deck.vars)")
+    print(f"  cd {folder} && {launcher} -in {INPUTS / f'in.heap_{protocol}'} $(cat deck.vars)"
+          f"{grids}")
     print(f"then measure: scripts/flexchain repose {folder / 'final.dump'}")
 
 

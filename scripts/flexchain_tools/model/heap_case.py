@@ -9,7 +9,8 @@ import numpy as np
 
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.chain_builder import bead_volume
-from flexchain_tools.model.presets import (PRESETS, Preset, bead_density, bead_diameter, gravity,
+from flexchain_tools.model.presets import (PRESET_PROTOCOLS, PRESET_TUBE_DIAMETERS, PRESETS,
+                                           Preset, bead_density, bead_diameter, gravity,
                                            with_stiffness)
 
 PROTOCOLS = ("lift", "pour", "funnel")
@@ -137,7 +138,15 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
     aspect ratio defaults to the preset's for this chain length, for the pour the base to
     rough; the funnel takes neither, nor a lift speed. A lift's tube_diameter (m) fixes the
     tube as the lab does: the beads then follow from the aspect ratio, or the aspect ratio from
-    the beads (not both given). Validated."""
+    the beads (not both given). A preset that fixes its protocol and tube (PRESET_PROTOCOLS,
+    PRESET_TUBE_DIAMETERS: the lab's experiment) gives them when protocol or tube_diameter is
+    None, and refuses another protocol. Validated."""
+    if preset in PRESET_PROTOCOLS:
+        if protocol not in (None, PRESET_PROTOCOLS[preset]):
+            raise UserError(f"--preset {preset} is a {PRESET_PROTOCOLS[preset]}: leave out "
+                            f"--protocol {protocol}")
+        protocol = PRESET_PROTOCOLS[preset]
+    protocol = protocol or DEFAULT_PROTOCOL
     if protocol == "pour" and lift_speed is not None:
         raise UserError("--lift-speed sets the speed of the lift's tube; the pour has no lift")
     if protocol == "funnel" and lift_speed is not None:
@@ -159,6 +168,11 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
 def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
              kn=None, aspect_ratio=None, base=None, tube_diameter=None) -> HeapCase:
     p = PRESETS[preset]
+    if tube_diameter is None and preset in PRESET_TUBE_DIAMETERS and protocol == "lift":
+        # the preset's tube, filled with its beads unless the H/D or the beads are given
+        tube_diameter = PRESET_TUBE_DIAMETERS[preset]
+        if aspect_ratio is None and beads is None:
+            beads = p.beads(chain_length)
     if kn is not None:
         p = with_stiffness(p, kn)
     if tube_diameter is not None and chain_length >= 1:

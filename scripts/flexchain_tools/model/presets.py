@@ -93,6 +93,11 @@ class Preset:
 # 7.2 deg over the sectors, chains of 24 on 9,600 beads formed a dome with a flat top.
 DEFAULT_BEADS = ((1, 4800), (4, 4800), (12, 9600), (24, 4800))
 
+# The lab's own experiment (the model's source, docs/cluster.md): 1.2 kg of its 2 mm brass
+# beads, about 34,000, in its 16 mm cylinder, lifted at its 1 mm/s: a column about 1.7 m tall.
+# Dumps and restarts every 10 s of the lift's 1,700 s.
+LAB_FULL_BEADS = 34000
+
 PRESETS = {
     "quick": Preset("quick", n_beads=720, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                     kn=1e5, lift_speed=0.15,
@@ -103,7 +108,14 @@ PRESETS = {
     "paper": Preset("paper", n_beads=40000, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                     kn=1e6, lift_speed=0.02,
                     max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
+    "lab-full": Preset("lab-full", n_beads=LAB_FULL_BEADS,
+                       aspect_ratios=PROVISIONAL_ASPECT_RATIOS, kn=1e4, lift_speed=0.001,
+                       max_settle_time=2.0, max_rest_time=3.0, dump_time=10.0),
 }
+# What a preset fixes beyond its size and numerics: the lab's experiment is a lift in its
+# 16 mm cylinder (m), which its beads fill to the H/D they settle to.
+PRESET_PROTOCOLS = {"lab-full": "lift"}
+PRESET_TUBE_DIAMETERS = {"lab-full": 0.016}
 
 
 def stable_time_step(kn: float) -> float:

@@ -35,6 +35,7 @@ from flexchain_tools.running.deck_runner import (deck_of, liggghts_version, loop
                                                  next_log_name, restart_step, resume_points,
                                                  run_deck)
 from flexchain_tools.running.heap_prepare import prepare
+from flexchain_tools.running.processors import deck_variables, processors_options
 from flexchain_tools.running.provenance import MIXED, code_version, describe, same_version
 from flexchain_tools.running.run_lock import LOCK_NAME, RunLock
 from flexchain_tools.running.run_log import run_loops
@@ -176,8 +177,9 @@ def _resume_point(case: HeapCase, out_dir: Path, allow_mixed: bool):
 
 
 def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False,
-             allow_mixed=False) -> dict:
+             allow_mixed=False, processors=None) -> dict:
     """Build, run and measure one case in `out_dir`; returns the summary (also summary.json).
+    `processors`: the processor grids by phase (processors.parse_processors), None: LIGGGHTS's.
     With resume, a complete case returns its summary and a started one continues from its
     last restart; a folder whose run this code would not make the same way (its run or
     measure identity differs, provenance.py) is refused unless allow_mixed (its summary's code
@@ -200,10 +202,11 @@ def run_heap(case: HeapCase, out_dir, nprocs=2, force=False, resume=False,
         raise _exists(out_dir)
     resume = resume and out_dir.exists()
     with RunLock(out_dir):
-        return _run_heap(case, out_dir, nprocs, force, resume, allow_mixed)
+        return _run_heap(case, out_dir, nprocs, force, resume, allow_mixed, processors or {})
 
 
-def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed) -> dict:
+def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed,
+              processors) -> dict:
     started = time.monotonic()
     if resume and (out_dir / "case.json").is_file():
         prepared, start, code = _resume_point(case, out_dir, allow_mixed)
@@ -216,8 +219,9 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed)
 
     timings = {"build_chains_s": prepared["build_chains_s"]}
     t0 = time.monotonic()
-    ok, result = run_deck(case, out_dir, {**prepared["variables"], **start}, nprocs, log_name,
-                          prepared["max_steps"])
+    ok, result = run_deck(case, out_dir,
+                          {**prepared["variables"], **deck_variables(processors), **start},
+                          nprocs, log_name, prepared["max_steps"])
     timings["liggghts_s"] = round(time.monotonic() - t0, 2)
     if not ok:
         raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")
@@ -264,7 +268,8 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed)
     timings["total_s"] = round(time.monotonic() - started, 2)
     summary = {
         "status": "complete",
-        "inputs": {**case_record(case), "nprocs": nprocs, "variables": prepared["variables"]},
+        "inputs": {**case_record(case), "nprocs": nprocs, "variables": prepared["variables"],
+                   **({"processors": processors_options(processors)[1:]} if processors else {})},
         "outputs": measurement,
         "timings": timings,
         "liggghts_version": liggghts_version(result),

@@ -75,13 +75,15 @@ def heap_options(case) -> list:
 
 
 class SlurmRunner:
-    """Runs the tasks of a study (heap_runners.Task) as array tasks of `nprocs` ranks each; its
-    state lives in study_dir/slurm."""
+    """Runs the tasks of a study (heap_runners.Task) as array tasks of `nprocs` ranks each, each
+    task's `heap` line with `options` added (e.g. --processors); its state lives in
+    study_dir/slurm."""
 
-    def __init__(self, study_dir, nprocs=2, stream=None):
+    def __init__(self, study_dir, nprocs=2, stream=None, options=()):
         self.folder = Path(study_dir).resolve() / "slurm"
         self.nprocs = nprocs
         self.stream = stream
+        self.options = list(options)    # `heap` options of every task beyond its case's
 
     def run(self, tasks, heap) -> dict:
         """The failures of the tasks once every task has ended (a task that completed is no
@@ -132,7 +134,8 @@ class SlurmRunner:
         number = len(list(self.folder.glob("array-*.tasks"))) + 1
         task_file = self.folder / f"array-{number}.tasks"
         write_text_atomic(task_file, "".join(
-            shlex.join([*heap_options(t.case), "--out", str(t.run_dir.resolve())]) + "\n"
+            shlex.join([*heap_options(t.case), *self.options, "--out",
+                        str(t.run_dir.resolve())]) + "\n"
             for t in tasks))
         command = ["sbatch", "--parsable", f"--array=0-{len(tasks) - 1}",
                    f"--ntasks={self.nprocs}", f"--output={self.folder / '%A_%a.out'}",

@@ -86,14 +86,16 @@ def aggregate(records) -> dict:
 
 
 def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, resume=False,
-                 known=None, stream=None, runner=None, allow_mixed=False) -> dict:
+                 known=None, stream=None, runner=None, allow_mixed=False,
+                 processors=None) -> dict:
     """Run the replicas of `case` in out_dir (see the module's doc) and return the set's summary.
 
     Complete replicas (summary.json present) are kept, started ones continued; `known` maps a
     seed to the record of a replica whose folder is gone (e.g. from a study's results.csv). A
     replica that fails is listed under "failed"; summary.json is written only when none did.
-    `runner` runs the replicas (default: one at a time on `nprocs` ranks). allow_mixed: as
-    heap.run_heap; the set's code is that of its replicas (provenance.set_version)."""
+    `runner` runs the replicas (default: one at a time on `nprocs` ranks). allow_mixed and
+    processors: as heap.run_heap; the set's code is that of its replicas
+    (provenance.set_version)."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not (force or resume):
         raise UserError(f"{out_dir} exists: choose another --out, --force to replace it, "
@@ -101,10 +103,11 @@ def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, 
     if force and out_dir.exists():
         shutil.rmtree(out_dir)
     runner = runner or LocalRunner(1, nprocs, stream)
-    return run_replica_sets([(case, out_dir, replicas, known)], runner, stream, allow_mixed)[0]
+    return run_replica_sets([(case, out_dir, replicas, known)], runner, stream, allow_mixed,
+                            processors)[0]
 
 
-def run_replica_sets(sets, runner, stream=None, allow_mixed=False) -> list:
+def run_replica_sets(sets, runner, stream=None, allow_mixed=False, processors=None) -> list:
     """Run the replica sets [(case, out_dir, replicas, known)] (as run_replicas) with one
     runner, so that the replicas of every set share its jobs; returns their summaries."""
     stream = stream or sys.stderr
@@ -134,7 +137,8 @@ def run_replica_sets(sets, runner, stream=None, allow_mixed=False) -> list:
                 tasks.append(task)
                 plan.append((seed, run_dir, task))
         plans.append((case, out_dir, plan))
-    ran = runner.run(tasks, functools.partial(run_heap, allow_mixed=allow_mixed))
+    ran = runner.run(tasks, functools.partial(run_heap, allow_mixed=allow_mixed,
+                                              processors=processors))
     return [_replica_set_summary(case, out_dir, plan, ran, stream)
             for case, out_dir, plan in plans]
 
