@@ -53,7 +53,8 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                          max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
                          max_rest_time=p.max_rest_time)
         # The tube is no part of the domain: the box's top need only clear the fill, with room
-        # for a bead thrown up as the fill falls.
+        # for a bead thrown up as the fill falls (the deck's box follows a bead that the tube
+        # carries higher: boundary f f m in inputs/heap_start.in).
         z_range = (-0.005, 1.1 * tube_height + 2 * d0)
         max_steps = (p.max_settle_time / settle.dt
                      + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
