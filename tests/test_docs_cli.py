@@ -99,7 +99,7 @@ def test_a_documented_command_line_is_accepted(line):
         known = {option: action for action in parser._actions for option in action.option_strings}
         for option in re.findall(r"(?<![\w-])(--?[A-Za-z][\w-]*)", line.text):
             assert option in known, f"{line}: `{command}` has no option {option}"
-        for option, values in re.findall(r"(--[\w-]+) ([\w.]+(?:\|[\w.]+)+)", line.text):
+        for option, values in re.findall(r"(--[\w-]+) ([\w.-]+(?:\|[\w.-]+)+)", line.text):
             choices = known[option].choices
             assert choices is None or set(values.split("|")) <= set(choices), \
                 f"{line}: {option} takes {sorted(choices)}"
