@@ -124,6 +124,21 @@ def test_a_target_beyond_the_piles_that_the_range_gives_is_out_of_reach():
     assert 0.49 < max(piles) < 0.5
 
 
+def test_an_angle_that_peaks_inside_the_range_is_said_to():
+    """The lift's angle of free beads at 40 mm/s rises with mu up to about 0.5 and falls beyond
+    (at mu = 1 the tube's wall friction carries the column up): a target near the peak lies
+    on neither side of both ends."""
+    measured = {0.05: None, 0.169: None, 0.288: 19.3, 0.5: 34.6, 0.525: 34.2, 1.0: 17.1}
+
+    def evaluate(mu):
+        angle = measured.get(mu, 34.6 - 300 * (mu - 0.5) ** 2 if mu > 0.2 else None)
+        return [Estimate(1, angle, 0.8 if angle else None, 3 if angle else 0, 3)]
+    result = calibrate(evaluate, [1], [36.0])
+    assert result["status"] == "out of reach"
+    assert "the angle of M = 1 is not monotonic in mu: it peaks at 34.2 deg at mu = 0.525" in \
+        result["message"] and result["message"].endswith("choose a --mu-range on one side of it")
+
+
 def test_heaps_that_are_no_piles_stop_the_calibration_plainly():
     def evaluate(mu):
         return [Estimate(24, 41.0, None, 1, 3)]

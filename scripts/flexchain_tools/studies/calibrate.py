@@ -103,7 +103,8 @@ def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
         moved = ("" if (lo["mu"], hi["mu"]) == tuple(mu_range) else
                  f" (of [{mu_range[0]:g}, {mu_range[1]:g}]; beyond, the heaps were no piles)")
         return _result(c, "out of reach", f"the target is out of reach for mu in "
-                       f"[{lo['mu']:g}, {hi['mu']:g}]{moved}: the angles reach {reach}", None)
+                       f"[{lo['mu']:g}, {hi['mu']:g}]{moved}: the angles reach {reach}"
+                       + _turning_note(c), None)
     if lo["residual_deg"] > 0:       # the angle falls with mu: keep lo as the negative end
         lo, hi = hi, lo
     r_lo, r_hi, kept = lo["residual_deg"], hi["residual_deg"], None
@@ -137,6 +138,31 @@ def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
                    "target within the uncertainty", (lo, hi))
 
 
+def _turning_note(c: Calibration) -> str:
+    """Why a target can be out of reach between ends that reach it: the angle of a chain
+    length rises and falls again (or falls and rises) over the evaluations, by more than twice
+    the standard errors; empty if it does not."""
+    notes = []
+    for i, m in enumerate(c.chain_lengths):
+        points = sorted(((p["mu"], p["estimates"][i]) for p in c.points.values()
+                         if p["estimates"][i].sem_deg is not None), key=lambda point: point[0])
+        if len(points) < 3:
+            continue
+        for pick, word in ((max, "peaks"), (min, "dips")):
+            k = points.index(pick(points, key=lambda point: point[1].mean_deg))
+            if 0 < k < len(points) - 1:
+                middle, sides = points[k][1], (points[0][1], points[-1][1])
+                if all(abs(middle.mean_deg - e.mean_deg)
+                       > 2 * math.hypot(middle.sem_deg, e.sem_deg) for e in sides):
+                    notes.append(f"the angle of M = {m} is not monotonic in mu: it {word} at "
+                                 f"{middle.mean_deg:.1f} deg at mu = {points[k][0]:g} "
+                                 f"({sides[0].mean_deg:.1f} at {points[0][0]:g}, "
+                                 f"{sides[1].mean_deg:.1f} at {points[-1][0]:g})")
+    if not notes:
+        return ""
+    return ("; " + "; ".join(notes) + ": choose a --mu-range on one side of it")
+
+
 def _has_angle(point) -> bool:
     return all(e.sem_deg is not None for e in point["estimates"])
 
@@ -155,6 +181,8 @@ def _pile_ends(c: Calibration, mu_range, max_evaluations) -> tuple:
             beyond["lo"], inner, side = lo, hi, "lo"
         elif not _has_angle(hi):
             beyond["hi"], inner, side = hi, lo, "hi"
+        elif any(abs(p["residual_deg"]) <= p["uncertainty_deg"] for p in (lo, hi)):
+            break
         elif (lo["residual_deg"] > 0) == (hi["residual_deg"] > 0) and beyond:
             side = "lo" if "lo" in beyond else "hi"
             inner = lo if side == "lo" else hi
