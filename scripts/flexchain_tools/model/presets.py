@@ -35,6 +35,8 @@ def bead_density() -> float:
 def gravity() -> float:
     """The acceleration of gravity (m/s^2) of inputs/model.settings."""
     return _model_bead()[2]
+
+
 # The lift deck's settle: the loose fill falls and comes to rest at SETTLE_KN (with the time step
 # that it allows), then relaxes at the run's own stiffness for up to MAX_RELAX_TIME.
 SETTLE_KN = 1.0e4       # N/m
