@@ -13,8 +13,8 @@ from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.dump import read_snapshot
 from flexchain_tools.model.heap_case import (MIN_TUBE_DIAMETERS, container_radius,
                                              lift_tube_radius, make_case, settled_packing,
-                                             tube_radius)
-from flexchain_tools.model.presets import PRESETS, by_chain_length
+                                             tube_aspect_ratio, tube_radius)
+from flexchain_tools.model.presets import PRESET_TUBE_DIAMETERS, PRESETS, by_chain_length
 from flexchain_tools.model.rough_base import BASE_MOLECULE
 
 
@@ -195,7 +195,11 @@ def test_every_preset_has_an_aspect_ratio_its_tube_can_hold():
     for preset in PRESETS.values():
         for m in (1, 4, 12, 24):
             case = make_case("lift", m, 0.3, preset.name)
-            assert case.aspect_ratio == preset.aspect_ratio(m) > 0
+            if preset.name in PRESET_TUBE_DIAMETERS:      # its beads fill its tube: H/D follows
+                assert case.aspect_ratio == tube_aspect_ratio(
+                    case.tube_diameter, case.n_beads, m) > 0
+            else:
+                assert case.aspect_ratio == preset.aspect_ratio(m) > 0
 
 
 # --- what the heap shows of the chains, and the paths that a run takes besides the default ---
