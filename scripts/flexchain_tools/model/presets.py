@@ -16,7 +16,7 @@ from flexchain_tools.model.model_settings import read_model_settings
 
 
 @functools.lru_cache(maxsize=None)
-def _model_bead() -> tuple:
+def _model_constants() -> tuple:
     settings = read_model_settings()
     return settings["d0"], settings["density"], settings["gravity"]
 
@@ -24,17 +24,17 @@ def _model_bead() -> tuple:
 def bead_diameter() -> float:
     """d0 (m) of inputs/model.settings, read when first needed: importing this module (as the
     command line does for its help) needs no checkout."""
-    return _model_bead()[0]
+    return _model_constants()[0]
 
 
 def bead_density() -> float:
     """The beads' density (kg/m^3) of inputs/model.settings."""
-    return _model_bead()[1]
+    return _model_constants()[1]
 
 
 def gravity() -> float:
     """The acceleration of gravity (m/s^2) of inputs/model.settings."""
-    return _model_bead()[2]
+    return _model_constants()[2]
 
 
 # The lift deck's settle: the loose fill falls and comes to rest at SETTLE_KN (with the time step

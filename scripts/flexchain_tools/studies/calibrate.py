@@ -174,33 +174,30 @@ def _pile_ends(c: Calibration, mu_range, max_evaluations) -> tuple:
     target may lie between a moved end and the last mu beyond it without an angle: that gap is
     halved in turn. Until the ends give angles on both sides, the gap closes to the digits of
     round_mu, or no evaluation is left."""
-    lo, hi = c.at(mu_range[0]), c.at(mu_range[1])
+    ends = {"lo": c.at(mu_range[0]), "hi": c.at(mu_range[1])}
     beyond = {}        # by side: the nearest mu on that side whose heaps gave no angle
     while len(c.points) < max_evaluations:
-        if not _has_angle(lo):
-            beyond["lo"], inner, side = lo, hi, "lo"
-        elif not _has_angle(hi):
-            beyond["hi"], inner, side = hi, lo, "hi"
+        lo, hi = ends["lo"], ends["hi"]
+        without = [side for side in ("lo", "hi") if not _has_angle(ends[side])]
+        if without:
+            side = without[0]
+            beyond[side] = ends[side]
         elif any(abs(p["residual_deg"]) <= p["uncertainty_deg"] for p in (lo, hi)):
             break
         elif (lo["residual_deg"] > 0) == (hi["residual_deg"] > 0) and beyond:
             side = "lo" if "lo" in beyond else "hi"
-            inner = lo if side == "lo" else hi
         else:
             break
+        inner = ends["hi" if side == "lo" else "lo"] if without else ends[side]
         middle = round_mu((beyond[side]["mu"] + inner["mu"]) / 2)
         if middle in c.points:
             break
         point = c.at(middle)
-        if side == "lo":
-            lo = point if _has_angle(point) or not _has_angle(lo) else lo
-            if not _has_angle(point):
-                beyond["lo"] = point
-        else:
-            hi = point if _has_angle(point) or not _has_angle(hi) else hi
-            if not _has_angle(point):
-                beyond["hi"] = point
-    return lo, hi
+        if _has_angle(point) or not _has_angle(ends[side]):
+            ends[side] = point
+        if not _has_angle(point):
+            beyond[side] = point
+    return ends["lo"], ends["hi"]
 
 
 def least_squares_mu(points, targets) -> tuple:
