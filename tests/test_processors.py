@@ -8,6 +8,8 @@ import pytest
 from conftest import flexchain
 from flexchain_tools.cli import main
 from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.decomposition import Grid, grid_summary
+from flexchain_tools.measure.dump import read_snapshot
 from flexchain_tools.running.processors import (deck_variables, parse_processors,
                                                 processors_options)
 
@@ -15,13 +17,18 @@ from flexchain_tools.running.processors import (deck_variables, parse_processors
 def test_grids_per_phase_become_the_lift_decks_variables_and_options_give_them_back():
     grids = parse_processors(["settle=1x1x64", "lift=2x2x16", "rest=8x8x1"], "lift", 64)
     assert grids == {"": (1, 1, 64), "lift": (2, 2, 16), "rest": (8, 8, 1)}
-    assert deck_variables(grids) == {"px": 1, "py": 1, "pz": 64,
-                                     "lift_px": 2, "lift_py": 2, "lift_pz": 16,
-                                     "rest_px": 8, "rest_py": 8, "rest_pz": 1}
+    # split in z, the lift's box follows the beads in z
+    assert deck_variables(grids, "lift") == {"px": 1, "py": 1, "pz": 64,
+                                             "lift_px": 2, "lift_py": 2, "lift_pz": 16,
+                                             "rest_px": 8, "rest_py": 8, "rest_pz": 1,
+                                             "zboundary": "s"}
+    assert "zboundary" not in deck_variables(parse_processors(["4x4x1"], "lift", 16), "lift")
     assert processors_options(grids) == ["--processors", "1x1x64", "lift=2x2x16", "rest=8x8x1"]
     assert parse_processors(processors_options(grids)[1:], "lift", 64) == grids
     # one grid for the whole run, of any protocol
-    assert deck_variables(parse_processors(["2x1x1"], "pour", 2)) == {"px": 2, "py": 1, "pz": 1}
+    assert deck_variables(parse_processors(["2x1x1"], "pour", 2), "pour") == {"px": 2, "py": 1,
+                                                                            "pz": 1}
+    assert "zboundary" not in deck_variables(parse_processors(["1x1x2"], "pour", 2), "pour")
     assert parse_processors(None, "pour", 2) == {} and processors_options({}) == []
 
 
@@ -56,9 +63,10 @@ def test_prepare_only_prints_the_mpirun_line_with_the_grids(tmp_path, capsys):
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "$(cat deck.vars) -var px 1 -var py 1 -var pz 2 -var rest_px 2 -var rest_py 1 " \
-           "-var rest_pz 1" in printed
+           "-var rest_pz 1 -var zboundary s" in printed
 
 
+SKIN = 0.5e-3         # m, the neighbour skin of inputs/model.settings
 GRID_LINE = re.compile(r"^\s+(\d+) by (\d+) by (\d+) MPI processor grid", re.MULTILINE)
 
 
@@ -89,3 +97,14 @@ def test_a_lift_phase_on_a_grid_of_its_own_starts_again_from_the_restart_before_
     summary = json.loads((own / "summary.json").read_text())
     assert summary["inputs"]["processors"] == ["1x1x2", "lift=2x1x1", "rest=1x2x1"]
     assert summary["outputs"]["n_beads"] == 720
+    # Split in z, the box followed the beads down as they settled: its top is the column's (a
+    # bead moves by at most half the skin between rebuilds), and its two slices share the
+    # column; the data file's box of the run without the split is taller than the column.
+    settled = read_snapshot(own / "dump/heap.0.dump")
+    top = settled.atoms["z"].max()
+    assert abs(settled.box[2][1] - top) < SKIN
+    halves = grid_summary(settled.atoms[["x", "y", "z"]].to_numpy(), settled.box,
+                          Grid(1, 1, 2), 0.0)
+    assert halves["largest_over_mean"] < 1.2
+    unsplit = read_snapshot(quick_run / "dump/heap.0.dump")
+    assert unsplit.box[2][1] > 1.5 * unsplit.atoms["z"].max()

@@ -215,7 +215,7 @@ def print_how_to_run(folder, protocol, nprocs, processors=None):
     grids, if given), the measurement."""
     launcher = " ".join(mpirun_prefix(nprocs) + [str(LIGGGHTS_BINARY)])
     grids = "".join(f" -var {name} {value}"
-                    for name, value in deck_variables(processors or {}).items())
+                    for name, value in deck_variables(processors or {}, protocol).items())
     print(f"prepared {folder}; run it with:")
     print(f"  cd {folder} && {launcher} -in {INPUTS / f'in.heap_{protocol}'} $(cat deck.vars)"
           f"{grids}")

@@ -219,8 +219,8 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed,
 
     timings = {"build_chains_s": prepared["build_chains_s"]}
     t0 = time.monotonic()
-    ok, result = run_deck(case, out_dir,
-                          {**prepared["variables"], **deck_variables(processors), **start},
+    grids = deck_variables(processors, case.protocol)
+    ok, result = run_deck(case, out_dir, {**prepared["variables"], **grids, **start},
                           nprocs, log_name, prepared["max_steps"])
     timings["liggghts_s"] = round(time.monotonic() - t0, 2)
     if not ok:

@@ -45,13 +45,17 @@ def parse_processors(texts, protocol: str, nprocs: int) -> dict:
     return grids
 
 
-def deck_variables(grids: dict) -> dict:
+def deck_variables(grids: dict, protocol: str) -> dict:
     """The deck variables of the grids: px, py, pz of the start (the whole run's), and
-    lift_px ... and rest_px ... of the lift's phases that have a grid of their own."""
+    lift_px ... and rest_px ... of the lift's phases that have a grid of their own. A lift
+    split in z in any phase gets zboundary s: its box then follows the beads in z
+    (inputs/heap_start.in), so that the slices divide the column, not the box above it."""
     variables = {}
     for phase, sizes in grids.items():
         prefix = LIFT_PHASES[phase] if phase else ""
         variables.update({f"{prefix}p{axis}": n for axis, n in zip("xyz", sizes)})
+    if protocol == "lift" and any(sizes[2] > 1 for sizes in grids.values()):
+        variables["zboundary"] = "s"
     return variables
 
 
