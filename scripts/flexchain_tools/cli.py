@@ -9,7 +9,7 @@ from flexchain_tools.core.errors import Pending, UserError
 # Each module defines register(subparsers), which adds its parser with `func` set to its runner.
 COMMAND_MODULES = ["heap", "sweep", "calibrate", "transition", "heaps_per_hour",
                    "validation_plots", "bench", "build_chains", "repose", "analyse", "vtp",
-                   "decompose", "test"]
+                   "decompose", "overlap", "test"]
 # The commands that run LIGGGHTS (or the tests) and so need the checkout, not only the package.
 CHECKOUT_COMMANDS = {"heap", "sweep", "calibrate", "transition", "heaps-per-hour", "bench",
                      "test"}

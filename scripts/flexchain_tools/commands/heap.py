@@ -4,6 +4,7 @@ from pathlib import Path
 
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.overlap import describe_overlaps
 from flexchain_tools.measure.repose import PILE
 from flexchain_tools.model.heap_case import (BASES, DEFAULT_PROTOCOL, FUNNEL_MOUTH_DIAMETER,
                                              FUNNEL_TIP_GAP, PROTOCOLS, case_name, make_case)
@@ -187,6 +188,7 @@ def run(args, extra):
         summary = run_heap(case, out, nprocs=args.nprocs, force=args.force, resume=args.resume,
                            allow_mixed=args.allow_mixed, processors=processors)
         print_outputs(summary["outputs"])
+        print(describe_overlaps(summary["outputs"]))
         print(json.dumps(summary["outputs"], indent=2))
         timings = summary["timings"]
         print(f"LIGGGHTS: {timings['steps']} steps in {timings['liggghts_s']:.0f} s on "

@@ -27,6 +27,7 @@ from typing import Optional
 from flexchain_tools.core.atomic import write_text_atomic
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.overlap import overlap_outputs, plate_radius_of
 from flexchain_tools.measure.repose_report import analyse_dump
 from flexchain_tools.model.chain_builder import bead_volume
 from flexchain_tools.model.heap_case import HeapCase, PourGeometry, case_record
@@ -254,6 +255,10 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed,
                                held_above_z=funnel["funnel_tip_m"] if funnel else None)
     if funnel:
         measurement.update(funnel)
+    # how far the heap's axis (its upper half's mean x, y) lies from the base's and tube's
+    measurement["centre_offset_m"] = math.hypot(*measurement["centre_m"])
+    measurement.update(overlap_outputs(
+        out_dir, plate_radius_of(case.protocol, case.base, disk_radius)))
     measurement["mass_g"] = 1e3 * case.bead_mass
     if settled:
         # the volume fraction of the settled column: N V_bead / (pi R^2 H)

@@ -24,11 +24,15 @@ from flexchain_tools.running.provenance import CODE_COLUMNS, set_version, versio
 
 # What a replica's record keeps of its summary's outputs: the same names and meanings.
 RECORD_FIELDS = ("regime", "regime_reason", "angle_of_repose_deg", "angle_std_deg",
-                 "flank_slope_deg", "height_ratio", "plateau_ratio", "settled_aspect_ratio",
+                 "flank_slope_deg", "flank_slope_std_deg", "centre_offset_m", "height_ratio",
+                 "plateau_ratio", "settled_aspect_ratio",
                  "settled_packing", "height_m", "base_radius_m", "n_sectors_fitted", "n_beads",
                  "footprint_radius_m", "disk_radius_m", "n_beads_lost",
                  # the funnel's end: empty, jammed or not empty (heap.funnel_end); None otherwise
-                 "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m")
+                 "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
+                 # contact overlaps over R at rest and while the heap forms (measure/overlap.py)
+                 "max_overlap_at_rest", "mean_overlap_at_rest", "max_overlap_forming",
+                 "mean_overlap_forming")
 # The order in which a tie between regimes is decided: a tie is never a pile.
 TIE_ORDER = (COLUMN, PARTIAL, LAYER, EDGE, PILE)
 NO_UNCERTAINTY = "fewer than 2 pile replicas: no uncertainty"

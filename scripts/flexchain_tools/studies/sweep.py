@@ -37,10 +37,12 @@ GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_spe
 RESULT_COLUMNS = GRID_COLUMNS + [
     "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
+    "centre_offset_m",
     "height_ratio", "plateau_ratio", "settled_aspect_ratio", "settled_packing",
     "lift_to_collapse_ratio", "height_m",
     "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
     "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
+    "max_overlap_at_rest", "mean_overlap_at_rest", "max_overlap_forming", "mean_overlap_forming",
     "regime_reason", "run_dir", "error", *CODE_COLUMNS]
 # The note on a row that --allow-mixed kept beside rows of this code's version.
 CODE_NOTE = "made by another code version than its study's other rows (kept with --allow-mixed)"
@@ -95,8 +97,9 @@ def known_records(table: pd.DataFrame) -> dict:
     known = {}
     for _, row in table[(table["row"] == "replica") & table["regime"].isin(REGIMES)].iterrows():
         record = {name: _value(row.get(name)) for name in RECORD_FIELDS if name in row}
-        record.update(seed=int(row["seed"]), run_dir=row["run_dir"],
-                      angle_std_deg=_value(row["sector_std_deg"]),
+        spread = _value(row["sector_std_deg"])
+        record.update(seed=int(row["seed"]), run_dir=row["run_dir"], flank_slope_std_deg=spread,
+                      angle_std_deg=spread if row["regime"] == PILE else None,
                       **{name: _value(row.get(name)) for name in CODE_COLUMNS})
         record["clean"] = _flag(record["clean"])
         known.setdefault(grid_key(row), {})[record["seed"]] = record
@@ -188,7 +191,9 @@ def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
         key = grid_key(grid)
         kept_other = any((key, int(r["seed"])) in mixed for r in summary["replicas"])
         for record in summary["replicas"]:
-            row = {**record, **grid, "row": "replica", "sector_std_deg": record["angle_std_deg"]}
+            # the spread of the sectors' slopes, of any regime with fitted sectors
+            row = {**record, **grid, "row": "replica",
+                   "sector_std_deg": record.get("flank_slope_std_deg")}
             row["angle_std_deg"] = None
             if (key, int(record["seed"])) in mixed:
                 row["code_note"] = CODE_NOTE
