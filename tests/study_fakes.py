@@ -37,6 +37,8 @@ class FakeHeaps:
                    "angle_of_repose_deg": values.get("angle") if pile else None,
                    "angle_std_deg": 2.0 if pile else None,
                    "flank_slope_deg": values.get("angle"),
+                   "flank_slope_std_deg": values.get("sector_spread", 2.0),
+                   "centre_offset_m": values.get("centre_offset", 1e-4),
                    "height_ratio": values.get("height_ratio", 0.5), "plateau_ratio": 0.3,
                    "settled_aspect_ratio": values.get("settled_aspect_ratio",
                                                       case.aspect_ratio),

@@ -11,20 +11,25 @@ from flexchain_tools.studies.transition import write_transition
 DESCRIPTION = """\
 Run the lift at every --chain-length x --aspect-ratio (the settled column's H/D) with
 --replicas chain seeds, and find, per chain length, the critical aspect ratio at which half of
-the replicas collapse into piles (linear in the pile fraction between the two aspect ratios
-that bracket one half; said plainly when none do). Writes transition.csv (M, H/D, seed, regime,
-height ratio, angle, the H/D the settle reached), transition.json (the critical aspect ratios),
-transition.png (height ratio against H/D, one curve per M), results.csv and command.txt into
---out. Resumable like sweep.
+the replicas collapse into cones: the bracket, the first pair of aspect ratios between which the
+cone fraction rises through one half, and in it the midpoint of a logistic fit in ln(H/D) to
+every replica (said plainly when nothing brackets it). A pile whose sectors' slopes spread by
+more than 8 deg is a column that toppled to one side, no cone: its flank slope is reported
+apart. Above the transition, the plateau angle is the cones' mean over the aspect ratios whose
+angles agree within 2 standard errors. Writes transition.csv (M, H/D, seed, regime, shape,
+height ratio, angle, flank slope, sector spread, offset of the heap's axis, the H/D the settle
+reached), transition.json, transition.png (theta/90 deg against H/D, a standing column at 1,
+and the height ratio; one curve per M), results.csv and command.txt into --out. Resumable like
+sweep. See docs/repose.md, "Shapes of the transition".
 
 example:
-  scripts/flexchain transition --chain-length 1 12 24 --aspect-ratio 0.5 1 2 4 8 --replicas 2
+  scripts/flexchain transition --tube-diameter 16 --chain-length 1 4 12 24 --aspect-ratio 1 2 4 8 16
 """
 
 
 def register(subparsers):
     parser = subparsers.add_parser(
-        "transition", help="the column-to-pile transition: regime against aspect ratio",
+        "transition", help="the column-to-pile transition: the heap's shape against aspect ratio",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_sweep_options(parser, "transition", replicas=2,
                       lists=("chain_length", "aspect_ratio"), without=("protocol", "base"))
@@ -44,10 +49,30 @@ def run(args, extra):
                                       allow_mixed=args.allow_mixed), args.out)
     critical = write_transition(results, args.out)
     for m, entry in critical.items():
-        fractions = ", ".join(f"H/D {p['reached']:.3g}: {p['piles']:.2f}" for p in entry["points"])
-        value = entry["critical_aspect_ratio"]
-        print(f"M = {m}: pile fraction {fractions}")
-        print("  critical aspect ratio: "
-              + (f"{value:.3g}" if value is not None else entry["note"]))
+        print_transition(m, entry)
     print(f"results: {args.out / 'transition.csv'}, {args.out / 'transition.png'}")
     return 0 if (results["regime"] == "failed").sum() == 0 else 1
+
+
+def print_transition(m, entry):
+    """Per M: the cone fraction at each H/D, the critical H/D in its bracket, the plateau angle
+    and the toppled columns."""
+    fractions = ", ".join(f"H/D {p['reached']:.3g}: {p['cones']:.2f}" for p in entry["points"])
+    print(f"M = {m}: cone fraction {fractions}")
+    value = entry["critical_aspect_ratio"]
+    if value is None:
+        print(f"  critical aspect ratio: {entry['note']}")
+    else:
+        low, high = entry["bracket"]
+        print(f"  critical aspect ratio: {value:.3g} (between {low:.3g} and {high:.3g}; "
+              f"{entry['critical_method']})")
+    if entry["plateau_angle_deg"] is None:
+        print(f"  plateau angle: {entry['plateau_note']}")
+    else:
+        print(f"  plateau angle: {entry['plateau_angle_deg']:.2f} +- "
+              f"{entry['plateau_angle_sem_deg']:.2f} deg ({entry['plateau_note']})")
+    if entry["n_toppled"]:
+        sem = entry["toppled_flank_sem_deg"]
+        print(f"  toppled columns: {entry['n_toppled']}, mean flank slope "
+              f"{entry['toppled_flank_mean_deg']:.1f}"
+              + (f" +- {sem:.1f}" if sem is not None else "") + " deg (not an angle of repose)")

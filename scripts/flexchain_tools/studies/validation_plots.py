@@ -9,7 +9,8 @@ import pandas as pd
 from flexchain_tools.measure.run_folder import load_results
 from flexchain_tools.studies.calibrate import plot_calibration
 from flexchain_tools.studies.sweep import draw_sweep_plots
-from flexchain_tools.studies.transition import critical_aspect_ratios, plot_transition
+from flexchain_tools.studies.transition import (critical_aspect_ratios, plot_transition,
+                                               transition_table)
 
 
 def redraw(folder) -> list:
@@ -18,7 +19,11 @@ def redraw(folder) -> list:
     for results in sorted(Path(folder).rglob("results.csv")):
         drawn += draw_sweep_plots(load_results(results), results.parent)
     for transition in sorted(Path(folder).rglob("transition.csv")):
-        table = pd.read_csv(transition)
+        # the shapes from the study's results where it has them (a transition.csv written
+        # before shapes were has none)
+        results = transition.parent / "results.csv"
+        table = (transition_table(load_results(results)) if results.is_file()
+                 else pd.read_csv(transition))
         path = transition.parent / "transition.png"
         plot_transition(table, critical_aspect_ratios(table), path)
         drawn.append(path)
