@@ -84,7 +84,8 @@ def test_quick_heap_runs_end_to_end_on_two_ranks(quick_heap):
                            (out / "log.liggghts").read_text(), re.MULTILINE)
     assert timings["steps"] == sum(map(int, log_steps)) > 100000
     assert f"{timings['steps']} steps in" in result.stdout
-    assert "% of at most" in result.stderr and "ETA <=" in result.stderr   # progress
+    assert "% of about" in result.stderr and "ETA about" in result.stderr   # progress
+    assert "(at most " in result.stderr
     log = (out / "log.liggghts").read_text()
     assert "on 2 procs" in log and "flexchain: lift by" in log
     assert "unoptimized" not in log

@@ -12,6 +12,7 @@ from typing import Optional
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.model.heap_case import HeapCase
 from flexchain_tools.running.liggghts import liggghts_command
+from flexchain_tools.running.lift_eta import LiftEta, lift_schedule
 from flexchain_tools.running.run_log import failure
 
 RESTART_CHECK_TIMEOUT = 120.0   # s for serial LIGGGHTS to read a restart (it takes about 1 s)
@@ -23,11 +24,14 @@ RUN_LABEL = contextvars.ContextVar("run_label", default="")
 class Progress:
     """Reads LIGGGHTS's screen output and prints the share of steps done and an ETA.
 
-    Phases end as soon as the material is at rest, so the total is the largest possible number
-    of steps and the ETA an upper bound."""
+    Phases end as soon as the material is at rest, so the deck's step limit is the largest
+    possible number of steps and the ETA from it an upper bound. With `estimate` (a LiftEta,
+    fed the same lines) the line also gives the estimated time left and the share done of the
+    estimated total."""
 
-    def __init__(self, max_steps, stream=sys.stderr, every=5.0, label=""):
+    def __init__(self, max_steps, stream=sys.stderr, every=5.0, label="", estimate=None):
         self.max_steps = max(1, int(max_steps))
+        self.estimate = estimate
         self.prefix = f"flexchain heap {label}" if label else "flexchain heap"
         self.stream = stream
         self.every = every
@@ -39,6 +43,8 @@ class Progress:
         self.phase = "setup"
 
     def feed(self, line):
+        if self.estimate is not None:
+            self.estimate.feed(line)
         message = re.match(r"flexchain: (\w+)", line)
         if message:
             self.phase = message.group(1)
@@ -60,12 +66,19 @@ class Progress:
             return
         self.last_print = now
         done = step - self.first_step
-        eta = "?"
-        if done > 0:
-            eta = _duration((now - self.start) / done * max(0, self.max_steps - step))
-        share = 100.0 * min(1.0, step / self.max_steps)
-        print(f"{self.prefix}: {share:5.1f}% of at most {self.max_steps} steps "
-              f"(step {step}, {self.phase}), ETA <= {eta}", file=self.stream, flush=True)
+        per_step = (now - self.start) / done if done > 0 else None
+        bound = _duration(per_step * max(0, self.max_steps - step)) if per_step else "?"
+        left = self.estimate.remaining() if self.estimate is not None else None
+        if left is None:
+            share = 100.0 * min(1.0, step / self.max_steps)
+            print(f"{self.prefix}: {share:5.1f}% of at most {self.max_steps} steps "
+                  f"(step {step}, {self.phase}), ETA <= {bound}", file=self.stream, flush=True)
+            return
+        share = 100.0 * step / (step + left) if step + left > 0 else 100.0
+        eta = _duration(per_step * left) if per_step else "?"
+        print(f"{self.prefix}: {share:5.1f}% of about {step + left:.0f} steps "
+              f"(step {step}, {self.phase}), ETA about {eta} (at most {bound})",
+              file=self.stream, flush=True)
 
 
 def _duration(seconds):
@@ -107,7 +120,8 @@ def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_na
              max_steps: int):
     """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
     command = liggghts_command(deck_of(case), nprocs, variables, log_file=log_name)
-    progress = Progress(max_steps, label=RUN_LABEL.get())
+    estimate = LiftEta(lift_schedule(variables)) if case.protocol == "lift" else None
+    progress = Progress(max_steps, label=RUN_LABEL.get(), estimate=estimate)
     output = []
     with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",

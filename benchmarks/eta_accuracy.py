@@ -1,0 +1,60 @@
+"""How close the lift's ETA estimate (running/lift_eta.py) came on recorded lifts: the log of each
+run folder is fed to it line by line, and at 10, 25, 50, 75 and 90% of the run's steps the
+estimated total (steps done + the estimate of those left) is compared with the steps the run took.
+The folders must be complete runs (summary.json) made in one go (not resumed: log.liggghts holds
+the whole run).
+
+    .venv/bin/python benchmarks/eta_accuracy.py <lift run folder> [...]
+"""
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from flexchain_tools.measure.run_folder import RunFolder
+from flexchain_tools.running.lift_eta import LiftEta, lift_schedule
+
+FRACTIONS = (0.1, 0.25, 0.5, 0.75, 0.9)
+
+
+def estimates(run_dir: Path) -> list:
+    """(steps done, estimated steps left) at every thermo line of the run's log."""
+    run = RunFolder.open(run_dir)
+    eta = LiftEta(lift_schedule(run.variables))
+    done, offset, last, out = 0, 0, None, []
+    for line in (run.path / "log.liggghts").read_text(errors="replace").splitlines():
+        eta.feed(line)
+        fields = line.split()
+        if eta.columns and len(fields) == len(eta.columns) and fields[0].isdigit():
+            step = int(fields[0])
+            if last is not None and step < last:
+                offset += last       # the experiment restarts the step count at 0
+            last = step
+            done = offset + step
+            out.append((done, eta.remaining()))
+    return out
+
+
+def accuracy(run_dir: Path) -> dict:
+    rows = estimates(run_dir)
+    total = rows[-1][0]
+    outputs = json.loads((run_dir / "summary.json").read_text())["outputs"]
+    row = {"run": f"{run_dir.parent.name}/{run_dir.name}", "regime": outputs["regime"],
+           "flank_deg": outputs["flank_slope_deg"], "steps": total}
+    for fraction in FRACTIONS:
+        done, left = next(r for r in rows if r[0] >= fraction * total)
+        row[f"{fraction:.0%}"] = round(100 * ((done + left) / total - 1))
+    return row
+
+
+def main(folders) -> int:
+    table = pd.DataFrame([accuracy(Path(f)) for f in folders])
+    print("estimated total steps over the steps the run took, minus 1, in %, at each share "
+          "of the run:")
+    print(table.to_string(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

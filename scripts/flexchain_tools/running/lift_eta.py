@@ -1,0 +1,141 @@
+"""How many steps a lift has left: the estimate behind the progress line's ETA.
+
+A lift's phases end when the material is at rest or clear of the tube, so their lengths are not
+known in advance; the deck's step limit is a bound that a collapsing column stays far below.
+The estimate follows what the deck does:
+- the settle runs until the fill is at rest, at most `max_settle_steps`: it is expected to take
+  as many steps again as it has run (at least one check, at most its bound), and the short relax
+  after it none;
+- the lift ends once the tube's bottom, rising `lift_speed * dt` a step from 0, is 2 bead
+  diameters above the highest bead (c_zmax). A column that collapses as the tube rises drains
+  into a heap that the tube clears at that heap's height; until the tube has risen that far,
+  the end height is taken as that of a cone of the column's volume at `angle_deg`,
+  h = (3 R^2 H tan^2(angle))^(1/3) (R the tube's radius, H the settled column's height), or
+  the highest bead if that is lower. Once the tube is above the cone's height, the highest bead
+  of each thermo line is the end height: a column that stands, or fell over high, is followed
+  as it is.
+- the rest runs until the kinetic energy per bead is below the threshold at two checks of
+  `check_steps`: one more check if it is below the threshold already, else as many steps again
+  as the rest has run so far (a heap that has taken long to settle is expected to take as long
+  again), within the rest's bound.
+docs/heaps.md ("Progress") gives how close it came on recorded lifts.
+"""
+import math
+import re
+from dataclasses import dataclass
+from typing import Optional
+
+from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.model.presets import bead_diameter
+
+# The lift's phases in the order of the deck (inputs/in.heap_lift).
+SETTLE_PHASES = ("setup", "settle", "relax")
+_SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
+
+
+@dataclass(frozen=True)
+class LiftSchedule:
+    dt: float                 # s, the experiment's time step
+    lift_speed: float         # m/s
+    bead_diameter: float      # m
+    tube_radius: float        # m
+    column_height: float      # m, the settled column's expected height (until the deck says)
+    max_settle_steps: int
+    check_steps: int          # steps of one rest check
+    max_rest_steps: int
+    rest_ke: float            # J per bead, the rest threshold
+    angle_deg: float = 35.0   # the cone the column is expected to collapse into
+
+    def cone_height(self, column_height) -> float:
+        """The height of a cone of the column's volume at angle_deg, at most the column's."""
+        tan = math.tan(math.radians(self.angle_deg))
+        return min(column_height, (3 * self.tube_radius ** 2 * column_height * tan ** 2) ** (1 / 3))
+
+
+def deck_default(name, deck=INPUTS / "heap_output.in") -> float:
+    """The default of `variable <name> index <value>` in a deck file."""
+    found = re.search(rf"^variable\s+{name}\s+index\s+(\S+)", deck.read_text(), re.MULTILINE)
+    return float(found.group(1))
+
+
+def lift_schedule(variables: dict) -> LiftSchedule:
+    """The schedule of a lift run from its deck variables (deck.vars)."""
+    number = {name: float(value) for name, value in variables.items()
+              if re.fullmatch(r"[-+0-9.eE]+", str(value))}
+    dt, settle_dt = number["dt"], number.get("settle_dt", number["dt"])
+    radius = number["cylinder_radius"]
+    return LiftSchedule(
+        dt=dt, lift_speed=number["lift_speed"], bead_diameter=bead_diameter(),
+        tube_radius=radius, column_height=2 * radius * number["target_aspect_ratio"],
+        max_settle_steps=math.ceil(number["max_settle_time"] / settle_dt),
+        check_steps=math.ceil(number.get("check_time", deck_default("check_time")) / dt),
+        max_rest_steps=math.ceil(number["max_rest_time"] / dt),
+        rest_ke=number.get("rest_ke", deck_default("rest_ke")))
+
+
+class LiftEta:
+    """Fed LIGGGHTS's screen lines (feed), gives the steps the lift has left (remaining)."""
+
+    def __init__(self, schedule: LiftSchedule):
+        self.schedule = schedule
+        self.phase = "setup"
+        self.column_height = schedule.column_height
+        self.columns = None          # the thermo header's names
+        self.step = 0                # of the phase's step count (the experiment's from 0)
+        self.zmax = None
+        self.ke = None
+        self.rest_start = None
+
+    def feed(self, line):
+        settled = _SETTLED.match(line)
+        if settled:
+            self.column_height = float(settled.group(1))
+            return
+        mark = re.match(r"flexchain: (\w+)", line)
+        if mark:
+            if mark.group(1) in ("settle", "relax", "lift", "rest"):
+                self.phase = mark.group(1)
+                if self.phase == "rest":
+                    self.rest_start = self.step
+            return
+        fields = line.split()
+        if fields[:1] == ["Step"]:
+            self.columns = fields
+        elif self.columns and len(fields) == len(self.columns) and fields[0].isdigit():
+            row = dict(zip(self.columns, fields))
+            self.step = int(row["Step"])
+            self.zmax = float(row["c_zmax"]) if "c_zmax" in row else self.zmax
+            self.ke = float(row["v_ke_per_bead"]) if "v_ke_per_bead" in row else self.ke
+
+    def _lift_steps_left(self, lifted) -> float:
+        s = self.schedule
+        end = s.cone_height(self.column_height)
+        if self.zmax is not None and (lifted > end + 2 * s.bead_diameter or self.zmax < end):
+            end = self.zmax
+        return max(0.0, end + 2 * s.bead_diameter - lifted) / (s.lift_speed * s.dt)
+
+    def _until_rest(self, done, bound) -> float:
+        """Steps left of a phase that has run `done` steps and ends at rest, at most `bound`."""
+        s = self.schedule
+        if self.ke is not None and self.ke < s.rest_ke:
+            left = s.check_steps
+        else:
+            left = max(s.check_steps, done)
+        return min(left, max(0, bound - done))
+
+    def _rest_steps_left(self) -> float:
+        if self.phase != "rest":
+            return self.schedule.check_steps
+        return self._until_rest(self.step - self.rest_start, self.schedule.max_rest_steps)
+
+    def remaining(self) -> Optional[float]:
+        """Steps left to the end of the run (of the phases' own step counts)."""
+        s = self.schedule
+        if self.phase in SETTLE_PHASES:
+            settle_left = (self._until_rest(self.step, s.max_settle_steps)
+                           if self.phase == "settle" else 0)
+            return settle_left + self._lift_steps_left(0.0) + self._rest_steps_left()
+        if self.phase == "lift":
+            lifted = self.step * s.lift_speed * s.dt
+            return self._lift_steps_left(lifted) + self._rest_steps_left()
+        return self._rest_steps_left()

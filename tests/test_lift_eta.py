@@ -1,0 +1,110 @@
+"""The lift's ETA estimate (running/lift_eta.py): each phase's rule from synthetic screen lines,
+with the steps worked out here from the schedule."""
+import io
+import json
+import math
+import re
+import subprocess
+import sys
+
+import pytest
+
+from flexchain_tools.core.checkout import REPO_ROOT
+from flexchain_tools.running.deck_runner import Progress
+from flexchain_tools.running.lift_eta import LiftEta, LiftSchedule, lift_schedule
+
+SCHEDULE = LiftSchedule(dt=1e-5, lift_speed=0.01, bead_diameter=0.002, tube_radius=0.008,
+                        column_height=0.064, max_settle_steps=60000, check_steps=1000,
+                        max_rest_steps=150000, rest_ke=1e-10, angle_deg=35.0)
+HEADER = "Step Atoms c_ke c_erot v_ke_per_bead c_zmax"
+PER_STEP = SCHEDULE.lift_speed * SCHEDULE.dt          # the tube's rise per step, m
+
+
+def thermo(step, ke, zmax):
+    return f"{step} 1657 0 0 {ke} {zmax}"
+
+
+def cone(height):
+    tan = math.tan(math.radians(35.0))
+    return (3 * 0.008 ** 2 * height * tan ** 2) ** (1 / 3)
+
+
+def fed(*lines):
+    eta = LiftEta(SCHEDULE)
+    for line in lines:
+        eta.feed(line)
+    return eta
+
+
+def test_the_settle_takes_as_long_again_within_its_bound():
+    lift = (cone(0.064) + 0.004) / PER_STEP
+    eta = fed("flexchain: settle at most 60 checks of 1000 steps", HEADER,
+              thermo(5000, 1e-6, 0.2))
+    assert eta.remaining() == pytest.approx(5000 + lift + 1000)
+    eta.feed(thermo(40000, 1e-6, 0.1))          # as long again would pass the bound
+    assert eta.remaining() == pytest.approx(20000 + lift + 1000)
+    eta.feed(thermo(41000, 1e-11, 0.07))         # at rest: one check
+    assert eta.remaining() == pytest.approx(1000 + lift + 1000)
+
+
+def test_the_lift_ends_at_the_expected_cone_then_at_the_highest_bead():
+    eta = fed("flexchain: settled column height 0.066 m, aspect ratio H/D 4.1 (target 4)",
+              "flexchain: lift by 0.068 m in 680000 steps", HEADER, thermo(0, 1e-9, 0.066))
+    end = cone(0.066) + 0.004
+    assert cone(0.066) == pytest.approx(0.0185, abs=5e-4)     # the settled height counts
+    assert eta.remaining() == pytest.approx(end / PER_STEP + 1000)
+    # 10 mm up, the highest bead below the cone's height: it is the end height
+    eta.feed(thermo(100000, 1e-9, 0.012))
+    assert eta.remaining() == pytest.approx((0.016 - 0.010) / PER_STEP + 1000)
+    # 25 mm up, past the cone's height, and a column still 40 mm high: its top is followed
+    eta.feed(thermo(250000, 1e-9, 0.040))
+    assert eta.remaining() == pytest.approx((0.044 - 0.025) / PER_STEP + 1000)
+    eta.feed(thermo(450000, 1e-9, 0.040))        # past the end: only the rest is left
+    assert eta.remaining() == pytest.approx(1000)
+
+
+def test_the_rest_takes_as_long_again_until_at_rest_within_its_bound():
+    eta = fed("flexchain: lift by 0.068 m in 680000 steps", HEADER, thermo(300000, 1e-6, 0.02),
+              "flexchain: rest at most 150 checks of 1000 steps")
+    eta.feed(thermo(330000, 1e-6, 0.02))
+    assert eta.remaining() == 30000
+    eta.feed(thermo(400000, 1e-6, 0.02))
+    assert eta.remaining() == 50000               # the bound: 150,000 steps of rest
+    eta.feed(thermo(401000, 1e-11, 0.02))
+    assert eta.remaining() == 1000
+
+
+def test_the_schedule_comes_from_the_decks_variables():
+    schedule = lift_schedule({"dt": "8.1e-06", "settle_dt": "8.1e-06", "lift_speed": "0.005",
+                              "cylinder_radius": "0.008", "target_aspect_ratio": "4.0",
+                              "max_settle_time": "0.6", "max_rest_time": "1.5",
+                              "inputs": "/somewhere/inputs", "data_file": "chains.data"})
+    assert schedule.column_height == pytest.approx(0.064)
+    assert schedule.max_settle_steps == math.ceil(0.6 / 8.1e-6)
+    # inputs/heap_output.in: checks every 0.01 s, at rest below 6.6e-11 J per bead
+    assert schedule.check_steps == math.ceil(0.01 / 8.1e-6) and schedule.rest_ke == 6.6e-11
+
+
+def test_the_progress_line_gives_the_estimate_and_the_bound():
+    stream = io.StringIO()
+    progress = Progress(3000000, stream=stream, every=0.0, estimate=LiftEta(SCHEDULE))
+    for line in ["flexchain: lift by 0.068 m in 680000 steps", HEADER,
+                 thermo(0, 1e-9, 0.066), thermo(100000, 1e-9, 0.066)]:
+        progress.feed(line)
+    last = stream.getvalue().splitlines()[-1]
+    left = (cone(0.064) + 0.004 - 100000 * PER_STEP) / PER_STEP + 1000
+    assert f"of about {100000 + left:.0f} steps (step 100000, lift), ETA about " in last
+    assert "(at most " in last
+
+
+def test_the_accuracy_benchmark_replays_a_real_lift(quick_run):
+    """benchmarks/eta_accuracy.py on the quick lift: the log's steps, and an estimate at each
+    share of the run."""
+    result = subprocess.run([sys.executable, str(REPO_ROOT / "benchmarks" / "eta_accuracy.py"),
+                             str(quick_run)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((quick_run / "summary.json").read_text())
+    row = result.stdout.splitlines()[-1].split()
+    assert row[0].endswith(quick_run.name) and row[1] == summary["outputs"]["regime"]
+    assert int(row[3]) == summary["timings"]["steps"]
+    assert len(row) == 4 + 5 and all(re.fullmatch(r"-?\d+", value) for value in row[4:])
