@@ -1,8 +1,12 @@
 """How beads fall onto a processors grid: each rank's own beads and ghosts, counted against a
 direct count on hand-made positions, and the grid that keeps the busiest rank smallest."""
+import re
+
 import numpy as np
 import pytest
 
+from flexchain_tools.cli import main
+from flexchain_tools.measure.data_file import read_data_snapshot
 from flexchain_tools.measure.decomposition import (Grid, best_grid, grid_summary, grids_of,
                                                    rank_loads)
 
@@ -42,3 +46,32 @@ def test_the_grids_of_a_rank_count_are_square_across():
     assert [str(g) for g in grids_of(2)] == ["1x1x2"]
     with pytest.raises(ValueError, match="PXxPYxPZ"):
         Grid.parse("4x4")
+
+
+def test_decompose_reads_a_data_file_and_splits_the_beads_extent_with_shrink_z(tmp_path, capsys):
+    """The loose fill of a data file: 4 beads at z = 1, 2, 3, 4 mm in a box 10 mm tall. On the
+    box 1x1x2 puts them all in the lower brick; on their extent in z, 2 in each."""
+    data = tmp_path / "chains.data"
+    atoms = "\n".join(f"{k} 1 0.0 0.0 {k * 1e-3} 0.002 7850 {k}" for k in range(1, 5))
+    data.write_text("title line\n\n4 atoms\n0 bonds\n\n1 atom types\n\n"
+                    "-0.005 0.005 xlo xhi\n-0.005 0.005 ylo yhi\n0.0 0.01 zlo zhi\n\n"
+                    f"Atoms\n\n{atoms}\n")
+    snapshot = read_data_snapshot(data)
+    assert snapshot.step == 0 and list(snapshot.atoms.index) == [1, 2, 3, 4]
+    assert snapshot.atoms["radius"].tolist() == [1e-3] * 4
+    assert snapshot.box.tolist() == [[-0.005, 0.005], [-0.005, 0.005], [0.0, 0.01]]
+    assert main(["decompose", str(data), "--grid", "1x1x2", "--ranks", "2",
+                 "--ghost-cutoff", "0"]) == 0
+    assert re.search(r"^1x1x2\s+2\s+4\s+2\.00\s", capsys.readouterr().out, re.MULTILINE)
+    assert main(["decompose", str(data), "--grid", "1x1x2", "--ranks", "2",
+                 "--ghost-cutoff", "0", "--shrink-z"]) == 0
+    assert re.search(r"^1x1x2\s+2\s+2\s+1\.00\s", capsys.readouterr().out, re.MULTILINE)
+    assert main(["decompose", str(data), "--step", "5"]) == 2
+    assert "is a data file" in capsys.readouterr().err
+
+
+def test_a_file_that_is_neither_dump_nor_data_file_is_refused(tmp_path, capsys):
+    path = tmp_path / "notes.txt"
+    path.write_text("some notes\n\nno box here\n")
+    assert main(["decompose", str(path)]) == 2
+    assert "neither a LIGGGHTS text dump nor a data file" in capsys.readouterr().err
