@@ -38,6 +38,7 @@ from flexchain_tools.core.checkout import REPO_ROOT
 from flexchain_tools.measure import identity
 from flexchain_tools.measure.identity import measure_identity
 from flexchain_tools.measure.run_folder import load_results
+from flexchain_tools.model.heap_case import case_name
 from flexchain_tools.running.deck_runner import deck_of
 from flexchain_tools.running.heap import create_run_folder, run_heap
 from flexchain_tools.running.provenance import (IDENTITY_COLUMNS, prepared_identity,
@@ -70,7 +71,7 @@ RERUN_FIELDS = ("regime", "angle_of_repose_deg", "height_m", "n_beads_lost")
 def identities_at(commit: str, case, scratch: Path) -> tuple:
     """(run identity, prepared identity) of the folder that `commit`'s own `heap
     --prepare-only` makes of `case`, with that commit's decks and binary model."""
-    tree, out = worktree(commit), scratch / f"{commit[:12]}-{case.chain_length}-{case.seed}"
+    tree, out = worktree(commit), scratch / f"{commit[:12]}-{case_name(case)}-seed{case.seed}"
     subprocess.run([sys.executable, "-m", "flexchain_tools", "heap", *heap_options(case),
                     "--prepare-only", "--out", str(out)], cwd=tree, env=environment(tree),
                    check=True, capture_output=True, text=True)
@@ -80,7 +81,7 @@ def identities_at(commit: str, case, scratch: Path) -> tuple:
 @functools.lru_cache(maxsize=None)
 def identities_now(case, scratch: Path) -> tuple:
     """(run identity, prepared identity) of the folder this code prepares of `case`."""
-    out = scratch / f"now-{case.protocol}-{case.chain_length}-{case.n_beads}-{case.seed}"
+    out = scratch / f"now-{case_name(case)}-seed{case.seed}"
     create_run_folder(case, out)
     return _identities(out, deck_of(case), REPO_ROOT)
 
