@@ -103,15 +103,15 @@ def run_overlaps(run_dir, plate_radius) -> dict:
     final = run.path / "final.dump"
     if not final.is_file():
         raise UserError(f"{final} does not exist: the run has not finished")
-    plate = plate_radius
-    at_rest = OverlapStats.of([snapshot_overlaps(final, run.path / "final.links.dump", plate)])
+    at_rest = OverlapStats.of([snapshot_overlaps(final, run.path / "final.links.dump",
+                                                 plate_radius)])
     phase = FORMING_PHASE[run.protocol]
     phases = run.phases().set_index("phase")
     if phase not in phases.index:
         raise UserError(f"the logs of {run.path} do not mark the {phase} phase: the run's deck "
                         "is not of this version")
     first, last = phases.loc[phase, ["start_step", "end_step"]]
-    forming = [snapshot_overlaps(run.dump_path(step), run.links_path(step), plate)
+    forming = [snapshot_overlaps(run.dump_path(step), run.links_path(step), plate_radius)
                for step in run.steps() if first <= step <= last]
     return {"at_rest": at_rest, "forming": OverlapStats.of(forming), "phase": phase}
 
