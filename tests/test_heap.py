@@ -10,6 +10,7 @@ import pytest
 
 from conftest import flexchain
 from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.data_file import read_data_snapshot
 from flexchain_tools.measure.dump import read_snapshot
 from flexchain_tools.model.heap_case import (MIN_TUBE_DIAMETERS, container_radius,
                                              lift_tube_radius, make_case, settled_packing,
@@ -254,6 +255,23 @@ def test_kn_sets_every_stiffness_and_the_time_step(tmp_path, kn):
     assert float(variables["settle_dt"]) == (dt if kn <= 1e4 else 8.1e-6)
     stored = json.loads((out / "case.json").read_text())["case"]["preset"]
     assert stored["kn"] == kn and stored["dt"] == dt
+
+
+def test_the_settle_bound_adds_the_fall_of_the_fills_top_onto_the_column(tmp_path):
+    """A tall column's loose fill is about three times its height, and its top falls freely:
+    the settle's bound is the preset's time at rest after that fall, sqrt(2 h / g)."""
+    out = tmp_path / "tall"
+    assert flexchain("heap", "--protocol", "lift", "--preset", "quick", "-M", 12,
+                     "--tube-diameter", 16, "--aspect-ratio", 12, "--prepare-only",
+                     "--out", out).returncode == 0
+    words = (out / "deck.vars").read_text().split()
+    variables = dict(zip(words[1::3], words[2::3]))
+    atoms = read_data_snapshot(out / "chains.data").atoms
+    fill_top = float((atoms["z"] + atoms["radius"]).max())
+    column = 2 * float(variables["cylinder_radius"]) * float(variables["target_aspect_ratio"])
+    assert fill_top > 2 * column      # the builder's loose fill of a tall column
+    assert float(variables["max_settle_time"]) == pytest.approx(
+        0.4 + math.sqrt(2 * (fill_top - column) / 9.81), rel=1e-3)
 
 
 def test_the_quick_pour_run_twice_gives_the_same_final_dump_byte_for_byte(liggghts_binary,

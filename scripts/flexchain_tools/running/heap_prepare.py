@@ -14,7 +14,8 @@ from flexchain_tools.model.heap_case import (BULK_PACKING, FUNNEL_MOUTH_DIAMETER
                                              FUNNEL_TIP_GAP, FUNNEL_TOP_SPEED, FunnelGeometry,
                                              HeapCase, PourGeometry, beverloo_discharge_time,
                                              cone_radius, container_radius)
-from flexchain_tools.model.presets import MAX_RELAX_TIME, bead_density, bead_diameter, soft_settle
+from flexchain_tools.model.presets import (MAX_RELAX_TIME, bead_density, bead_diameter, gravity,
+                                           soft_settle)
 from flexchain_tools.model.rough_base import rough_base
 
 
@@ -47,16 +48,18 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
         # The tube is a primitive wall of the deck (zcylinder, then zcylinder/edge for the lift):
         # no mesh.
         settle = soft_settle(p)
+        max_settle_time = settle_time_bound(p.max_settle_time, chains.fill_height,
+                                            2 * radius * case.aspect_ratio)
         variables.update(cylinder_radius=radius, target_aspect_ratio=case.aspect_ratio,
                          lift_speed=p.lift_speed,
                          settle_kn=settle.kn, settle_dt=settle.dt,
-                         max_settle_time=p.max_settle_time, max_relax_time=MAX_RELAX_TIME,
+                         max_settle_time=max_settle_time, max_relax_time=MAX_RELAX_TIME,
                          max_rest_time=p.max_rest_time)
         # The tube is no part of the domain: the box's top need only clear the fill, with room
         # for a bead thrown up as the fill falls (the deck's box follows a bead that the tube
         # carries higher: boundary f f m in inputs/heap_start.in).
         z_range = (-0.005, 1.1 * tube_height + 2 * d0)
-        max_steps = (p.max_settle_time / settle.dt
+        max_steps = (max_settle_time / settle.dt
                      + (MAX_RELAX_TIME + tube_height / p.lift_speed + p.max_rest_time) / p.dt)
     elif case.protocol == "funnel":
         funnel = FunnelGeometry.of(case)
@@ -102,6 +105,15 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
             "geometry": geometry,
             "fill_packing": round(chains.packing, 4)}   # the builder's loose fill
 
+
+
+def settle_time_bound(rest_time, fill_height, column_height) -> float:
+    """The lift's settle bound (s): the preset's `rest_time` after the fall of the loose fill's
+    top (`fill_height`, m) onto the settled column's (`column_height`, m), sqrt(2 h / g). The
+    builder's fill of a tall column is about three times the column's height, and its top falls
+    freely: at H/D 40 in the 16 mm tube 1.2 m in 0.5 s, most of a 0.6 s bound."""
+    fall = max(fill_height - column_height, 0.0)
+    return rest_time + math.sqrt(2 * fall / gravity())
 
 
 def _hopper_and_funnel(run_dir: Path, chains, radius, mouth_radius, mouth_z, funnel_top,
