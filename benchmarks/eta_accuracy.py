@@ -21,7 +21,7 @@ FRACTIONS = (0.1, 0.25, 0.5, 0.75, 0.9)
 def estimates(run_dir: Path) -> list:
     """(steps done, estimated steps left) at every thermo line of the run's log."""
     run = RunFolder.open(run_dir)
-    eta = LiftEta(lift_schedule(run.variables))
+    eta = LiftEta(lift_schedule(run.variables, run.case["case"]["chain_length"]))
     done, offset, last, out = 0, 0, None, []
     for line in (run.path / "log.liggghts").read_text(errors="replace").splitlines():
         eta.feed(line)

@@ -6,6 +6,7 @@ import math
 import re
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 
@@ -61,6 +62,27 @@ def test_the_lift_ends_at_the_expected_cone_then_at_the_highest_bead():
     assert eta.remaining() == pytest.approx((0.044 - 0.025) / PER_STEP + 1000)
     eta.feed(thermo(450000, 1e-9, 0.040))        # past the end: only the rest is left
     assert eta.remaining() == pytest.approx(1000)
+
+
+def test_a_column_of_chains_is_expected_to_stand_until_the_tube_is_4_1_diameters_up():
+    chains = replace(SCHEDULE, chain_length=12, column_height=0.32)
+    standing = 4.1 * 0.016                       # the tube's rise when the foot gives way
+    assert standing > cone(0.32) + 0.004          # above the cone's end
+    eta = LiftEta(chains)
+    for line in ("flexchain: lift by 0.324 m in 3240000 steps", HEADER, thermo(0, 1e-9, 0.32)):
+        eta.feed(line)
+    assert eta.remaining() == pytest.approx(standing / PER_STEP + 1000)
+    # 70 mm up and the column still stands: its top is followed
+    eta.feed(thermo(700000, 1e-9, 0.30))
+    assert eta.remaining() == pytest.approx((0.304 - 0.070) / PER_STEP + 1000)
+    # a column lower than 4.1 diameters is expected to stand until the tube has passed its top
+    short = LiftEta(replace(SCHEDULE, chain_length=12, column_height=0.032))
+    short.feed("flexchain: lift by 0.034 m in 340000 steps")
+    assert short.remaining() == pytest.approx((0.032 + 0.004) / PER_STEP + 1000)
+    # single beads: the cone's end, whatever the column's height
+    beads = LiftEta(replace(SCHEDULE, column_height=0.32))
+    beads.feed("flexchain: lift by 0.324 m in 3240000 steps")
+    assert beads.remaining() == pytest.approx((cone(0.32) + 0.004) / PER_STEP + 1000)
 
 
 def test_the_rest_takes_as_long_again_until_at_rest_within_its_bound():

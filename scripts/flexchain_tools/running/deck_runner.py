@@ -120,7 +120,8 @@ def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_na
              max_steps: int):
     """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
     command = liggghts_command(deck_of(case), nprocs, variables, log_file=log_name)
-    estimate = LiftEta(lift_schedule(variables)) if case.protocol == "lift" else None
+    estimate = (LiftEta(lift_schedule(variables, case.chain_length)) if case.protocol == "lift"
+                else None)
     progress = Progress(max_steps, label=RUN_LABEL.get(), estimate=estimate)
     output = []
     with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,

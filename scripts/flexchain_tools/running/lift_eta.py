@@ -11,9 +11,12 @@ The estimate follows what the deck does:
   into a heap that the tube clears at that heap's height; until the tube has risen that far,
   the end height is taken as that of a cone of the column's volume at `angle_deg`,
   h = (3 R^2 H tan^2(angle))^(1/3) (R the tube's radius, H the settled column's height), or
-  the highest bead if that is lower. Once the tube is above the cone's height, the highest bead
-  of each thermo line is the end height: a column that stands, or fell over high, is followed
-  as it is.
+  the highest bead if that is lower. A column of chains stands in the tube until its exposed
+  foot gives way: the whole column then falls into a heap below the tube's bottom, and the lift
+  ends. So for chains (M > 1) the tube is expected to rise by STANDING_DIAMETERS tube diameters
+  (at most the column's height plus the 2 diameters), unless the cone's end is higher. Once the
+  tube is above that end, the highest bead of each thermo line is the end height: a column
+  that still stands, or fell over high, is followed as it is.
 - the rest runs until the kinetic energy per bead is below the threshold at two checks of
   `check_steps`: one more check if it is below the threshold already, else as many steps again
   as the rest has run so far (a heap that has taken long to settle is expected to take as long
@@ -30,6 +33,10 @@ from flexchain_tools.model.presets import bead_diameter
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
 SETTLE_PHASES = ("setup", "settle", "relax")
+# The tube's rise, in tube diameters, at which a column of chains gave way: every column of
+# M = 12 in the 16 mm tube at mu = 0.3 (H/D 10 at 40 mm/s, H/D 20 at 20 mm/s) ended its lift
+# 66 mm up, its foot 4.1 diameters tall (docs/heaps.md, "Progress").
+STANDING_DIAMETERS = 4.1
 _SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
 
 
@@ -45,11 +52,23 @@ class LiftSchedule:
     max_rest_steps: int
     rest_ke: float            # J per bead, the rest threshold
     angle_deg: float = 35.0   # the cone the column is expected to collapse into
+    chain_length: int = 1     # M: a column of chains stands until its foot gives way
 
     def cone_height(self, column_height) -> float:
         """The height of a cone of the column's volume at angle_deg, at most the column's."""
         tan = math.tan(math.radians(self.angle_deg))
         return min(column_height, (3 * self.tube_radius ** 2 * column_height * tan ** 2) ** (1 / 3))
+
+    def lift_end(self, column_height) -> float:
+        """The tube's expected rise at the end of the lift (m): 2 diameters above the cone, or
+        for chains the height at which the column's foot gives way, if that is higher (at most
+        2 diameters above the column)."""
+        end = self.cone_height(column_height) + 2 * self.bead_diameter
+        if self.chain_length > 1:
+            standing = min(STANDING_DIAMETERS * 2 * self.tube_radius,
+                           column_height + 2 * self.bead_diameter)
+            end = max(end, standing)
+        return end
 
 
 def deck_default(name, deck=INPUTS / "heap_output.in") -> float:
@@ -58,8 +77,9 @@ def deck_default(name, deck=INPUTS / "heap_output.in") -> float:
     return float(found.group(1))
 
 
-def lift_schedule(variables: dict) -> LiftSchedule:
-    """The schedule of a lift run from its deck variables (deck.vars)."""
+def lift_schedule(variables: dict, chain_length: int = 1) -> LiftSchedule:
+    """The schedule of a lift run of chains of `chain_length` from its deck variables
+    (deck.vars)."""
     number = {name: float(value) for name, value in variables.items()
               if re.fullmatch(r"[-+0-9.eE]+", str(value))}
     dt, settle_dt = number["dt"], number.get("settle_dt", number["dt"])
@@ -70,7 +90,7 @@ def lift_schedule(variables: dict) -> LiftSchedule:
         max_settle_steps=math.ceil(number["max_settle_time"] / settle_dt),
         check_steps=math.ceil(number.get("check_time", deck_default("check_time")) / dt),
         max_rest_steps=math.ceil(number["max_rest_time"] / dt),
-        rest_ke=number.get("rest_ke", deck_default("rest_ke")))
+        rest_ke=number.get("rest_ke", deck_default("rest_ke")), chain_length=chain_length)
 
 
 class LiftEta:
@@ -109,10 +129,10 @@ class LiftEta:
 
     def _lift_steps_left(self, lifted) -> float:
         s = self.schedule
-        end = s.cone_height(self.column_height)
-        if self.zmax is not None and (lifted > end + 2 * s.bead_diameter or self.zmax < end):
-            end = self.zmax
-        return max(0.0, end + 2 * s.bead_diameter - lifted) / (s.lift_speed * s.dt)
+        end = s.lift_end(self.column_height)
+        if self.zmax is not None and (lifted > end or self.zmax + 2 * s.bead_diameter < end):
+            end = self.zmax + 2 * s.bead_diameter
+        return max(0.0, end - lifted) / (s.lift_speed * s.dt)
 
     def _until_rest(self, done, bound) -> float:
         """Steps left of a phase that has run `done` steps and ends at rest, at most `bound`."""
