@@ -33,9 +33,9 @@ from flexchain_tools.model.presets import bead_diameter
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
 SETTLE_PHASES = ("setup", "settle", "relax")
-# The tube's rise, in tube diameters, at which a column of chains gave way: every column of
-# M = 12 in the 16 mm tube at mu = 0.3 (H/D 10 at 40 mm/s, H/D 20 at 20 mm/s) ended its lift
-# 66 mm up, its foot 4.1 diameters tall (docs/heaps.md, "Progress").
+# The tube's rise, in tube diameters, at which a column of chains gave way: the columns of
+# M = 12 in the 16 mm tube at mu = 0.3 ended their lift 66 mm up at H/D 10 (40 mm/s) and 20
+# (20 mm/s), 76-78 mm at H/D 40 (docs/heaps.md, "Progress").
 STANDING_DIAMETERS = 4.1
 _SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
 
