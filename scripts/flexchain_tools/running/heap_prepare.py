@@ -106,7 +106,6 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
             "fill_packing": round(chains.packing, 4)}   # the builder's loose fill
 
 
-
 def settle_time_bound(rest_time, fill_height, column_height) -> float:
     """The lift's settle bound (s): the preset's `rest_time` after the fall of the loose fill's
     top (`fill_height`, m) onto the settled column's (`column_height`, m), sqrt(2 h / g). The
