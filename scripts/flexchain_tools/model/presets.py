@@ -43,7 +43,6 @@ SETTLE_KN = 1.0e4       # N/m
 MAX_RELAX_TIME = 0.1    # s
 
 
-
 # PROVISIONAL: the settled column's aspect ratio H/D by chain length M, (M, H/D) pairs, for
 # every preset. The measured transition (`scripts/flexchain transition`, 2,400 beads,
 # docs/validation.md) puts the critical H/D at 7.9 for M = 12 and 7.8 for M = 24, and the
@@ -58,7 +57,6 @@ def by_chain_length(table, chain_length) -> float:
     lengths, the end values beyond them."""
     lengths, values = zip(*table)
     return float(np.interp(chain_length, lengths, values))
-
 
 
 @dataclass(frozen=True)
