@@ -61,16 +61,12 @@ def _shapes(table: pd.DataFrame) -> pd.Series:
 
 
 def _points(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per aspect ratio: the mean H/D its settles reached, the fraction of cones and of
-    toppled columns, the replicas, and the cones' mean angle with its standard error."""
-    rows = rows.assign(shape=_shapes(rows))
-
-    def cone_angles(group):
-        return group.loc[group["shape"] == CONE, "angle_of_repose_deg"].dropna()
-
+    """One row per aspect ratio of `rows` (with their shapes): the mean H/D its settles
+    reached, the fraction of cones and of toppled columns, the replicas, and the cones' mean
+    angle with its standard error."""
     points = []
     for aspect_ratio, group in rows.groupby("aspect_ratio"):
-        angles = cone_angles(group)
+        angles = _cone_angles(group, [aspect_ratio])
         n = len(angles)
         points.append({"aspect_ratio": float(aspect_ratio),
                        "reached": float(group["settled_aspect_ratio"].mean()),
@@ -140,7 +136,8 @@ def plateau(points: pd.DataFrame, rows: pd.DataFrame, above: float) -> dict:
 
 
 def _cone_angles(rows, aspect_ratios) -> pd.Series:
-    picked = rows[rows["aspect_ratio"].isin(aspect_ratios) & (_shapes(rows) == CONE)]
+    """The angles of the cones among `rows` (with their shapes) at `aspect_ratios`."""
+    picked = rows[rows["aspect_ratio"].isin(aspect_ratios) & (rows["shape"] == CONE)]
     return picked["angle_of_repose_deg"].dropna()
 
 
@@ -150,7 +147,7 @@ def critical_aspect_ratios(table: pd.DataFrame) -> dict:
     in it (fitted_midpoint, over every replica), or a note why there is none; the plateau
     angle above it (plateau); and the toppled columns' mean flank slope, apart from the cones'."""
     result = {}
-    for m, rows in table.groupby("chain_length"):
+    for m, rows in table.assign(shape=_shapes(table)).groupby("chain_length"):
         points = _points(rows)
         entry = {"points": points.to_dict("records"), "bracket": None,
                  "critical_aspect_ratio": None, "critical_method": None, "note": ""}
@@ -171,7 +168,7 @@ def critical_aspect_ratios(table: pd.DataFrame) -> dict:
                 entry["note"] = "not bracketed: the cone fraction never rises through one half"
         if entry["bracket"]:
             reached = rows["aspect_ratio"].map(points.set_index("aspect_ratio")["reached"])
-            value, method = fitted_midpoint(reached, (_shapes(rows) == CONE).astype(int))
+            value, method = fitted_midpoint(reached, (rows["shape"] == CONE).astype(int))
             low, high = entry["bracket"]
             if value is not None and not low <= value <= high:
                 method += " (outside the bracket: cones and others mix beyond it)"
@@ -179,7 +176,7 @@ def critical_aspect_ratios(table: pd.DataFrame) -> dict:
         lowest = entry["bracket"][1] if entry["bracket"] else (
             points["reached"].iloc[0] if entry["note"].endswith("lies lower") else math.inf)
         entry.update(plateau(points, rows, lowest))
-        toppled = rows.loc[_shapes(rows) == TOPPLED, "flank_slope_deg"].dropna() \
+        toppled = rows.loc[rows["shape"] == TOPPLED, "flank_slope_deg"].dropna() \
             if "flank_slope_deg" in rows else pd.Series(dtype=float)
         entry.update({"n_toppled": int(len(toppled)),
                       "toppled_flank_mean_deg": float(toppled.mean()) if len(toppled) else None,
