@@ -15,7 +15,7 @@
 #   SEED            seed of the chain builder                     (default 1)
 #   KN              contact stiffness k_n (N/m) instead of the preset's
 #   PROCESSORS      processor grids, as heap --processors: "PXxPYxPZ" or, for the lift, per
-#                   phase, e.g. "settle=1x1x64 lift=2x2x16 rest=8x8x1" (docs/cluster.md)
+#                   phase, e.g. "settle=1x1x64 lift=1x1x64 rest=2x2x16" (docs/cluster.md)
 #   RUN_DIR         the run folder (default runs/heap-<protocol>-M<M>-mu<mu>-<preset> in the
 #                   repository, as scripts/flexchain heap)
 #   FLEXCHAIN_REPO  the repository (default: the folder the job was submitted from)
