@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from flexchain_tools.benchmark.bench import (BREAKDOWN, CASES, LAMMPS_LINKS, Bench, BenchOptions,
-                                             format_report, summary_table, target_ratios,
-                                             verdict)
+                                             format_report, missed_targets, summary_table,
+                                             target_ratios, verdict)
 from flexchain_tools.benchmark.bench_packing import Packing
 from flexchain_tools.model.chain_builder import Box, build_chains, write_data_file
 from flexchain_tools.running.liggghts import REPO_ROOT
@@ -31,7 +31,10 @@ def smoke(liggghts_binary, tmp_path_factory):
     top = tmp_path_factory.mktemp("bench")
     result = flexchain("bench", "--beads", BEADS, "--steps", STEPS, "--out", top / "out",
                        cache=top / "cache")
-    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    # short runs on a shared machine may miss a target: the exit status must say whether they did
+    missed = "NOT met" in result.stdout
+    assert result.returncode == (1 if missed else 0), result.stdout[-2000:] + result.stderr[-3000:]
+    assert ("target(s) not met" in result.stderr) == missed
     return top, result
 
 
@@ -200,7 +203,7 @@ def test_the_ratios_and_their_verdicts():
         "chains / lammps throughput, np 2": (1.2, 1.5),
         "chains / lammps-lepton throughput, np 1": (1.4, 1.5),
         "chains / lammps-lepton throughput, np 2": (12 / 7, 1.5),
-        "chains: np 2 / np 1 throughput": (12 / 7, 1.7),
+        "chains: np 2 / np 1 throughput": (12 / 7, 1.8),
         "unlinked: np 2 / np 1 throughput": (14 / 7.5, None),
         "stock: np 2 / np 1 throughput": (1.8, None),
         "lammps: np 2 / np 1 throughput": (2.5, None),
@@ -222,8 +225,22 @@ def test_the_ratios_and_their_verdicts():
     assert printed["chains / lammps throughput, np 1"] == "1.750  (target >= 1.5: met)"
     assert printed["chains / lammps-lepton throughput, np 1"] == "1.400  (target >= 1.5: NOT met)"
     assert printed["chains / lammps-lepton throughput, np 2"] == "1.714  (target >= 1.5: met)"
-    assert printed["chains: np 2 / np 1 throughput"] == "1.714  (target >= 1.7: met)"
+    assert printed["chains: np 2 / np 1 throughput"] == "1.714  (target >= 1.8: NOT met)"
     assert printed["stock: np 2 / np 1 throughput"] == "1.800"
+
+
+def test_the_ratios_short_of_their_targets_are_the_ones_printed_as_not_met():
+    ratios = target_ratios(summary_table(made_up_runs()), (1, 2), CASES)
+    missed = {r["ratio"] for r in missed_targets(ratios)}
+    assert missed == {"chains / unlinked throughput, np 2",
+                      "chains / stock contact throughput (per touching pair), np 1",
+                      "chains / stock contact throughput (per touching pair), np 2",
+                      "chains / lammps throughput, np 2", "chains / lammps-lepton throughput, np 1",
+                      "chains: np 2 / np 1 throughput"}
+    assert missed == {r["ratio"] for r in ratios if "NOT met" in verdict(r["value"], r["target"])}
+    # a ratio exactly at its target is met; one without a target is never missed
+    assert missed_targets([{"ratio": "a", "value": 1.5, "target": 1.5},
+                           {"ratio": "b", "value": 0.1, "target": None}]) == []
 
 
 def test_a_ratio_at_its_target_is_met_and_a_missing_case_gives_no_ratio():

@@ -281,8 +281,13 @@ def target_ratios(summary: pd.DataFrame, nprocs, cases) -> list:
         if n > 1 and 1 in nprocs:
             for case in cases:
                 add(f"{case}: np {n} / np 1 throughput", median(case, n), median(case, 1),
-                    1.7 if case == "chains" else None)
+                    1.8 if case == "chains" else None)
     return found
+
+
+def missed_targets(ratios) -> list:
+    """The ratios of target_ratios that have a target and fall short of it."""
+    return [r for r in ratios if r["target"] is not None and r["value"] < r["target"]]
 
 
 def verdict(value: float, target) -> str:

@@ -4,7 +4,8 @@ import sys
 import time
 from pathlib import Path
 
-from flexchain_tools.benchmark.bench import CASE_PACKING, CASES, Bench, BenchOptions, format_report
+from flexchain_tools.benchmark.bench import (CASE_PACKING, CASES, Bench, BenchOptions, format_report,
+                                             missed_targets)
 from flexchain_tools.benchmark.bench_packing import PackingRequest, packing
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.running.liggghts import REPO_ROOT
@@ -16,7 +17,9 @@ def register(subparsers):
         description="Build (once, cached) a settled packing of chains in a box, then time every "
                     "case on it on each rank count, repeats round-robin. Prints a table of "
                     "medians and the ratios of docs/bench.md; writes bench.csv (medians), "
-                    "runs.csv (every run) and, last, bench.json into --out.")
+                    "runs.csv (every run) and, last, bench.json into --out. Exits with 1 "
+                    "when a ratio falls short of its target (the results are written all "
+                    "the same), with 0 when every target is met.")
     parser.add_argument("--beads", type=int, default=10000,
                         help="beads in the packing, rounded down to whole chains (default 10000)")
     parser.add_argument("--chain-length", "-M", type=int, default=24,
@@ -70,4 +73,10 @@ def run(args, extra):
     report = bench.write("scripts/flexchain " + " ".join(map(shlex.quote, sys.argv[1:])))
     print(format_report(report))
     print(f"results: {out / 'bench.json'}, {out / 'bench.csv'}, {out / 'runs.csv'}")
+    missed = missed_targets(report["ratios"])
+    if missed:
+        log(f"flexchain bench: {len(missed)} target(s) not met: "
+            + "; ".join(f"{r['ratio']} {r['value']:.3f} < {r['target']:g}" for r in missed)
+            + " (timings scatter on a loaded machine: rerun with nothing else running)")
+        return 1
     return 0
