@@ -1,9 +1,8 @@
 """A heap run survives being killed: --resume continues it from its restarts.
 
 A resumed run continues the run that was never stopped exactly: from every restart that the
-pour and the lift write (each phase's periodic ones and those of the phase boundaries) it ends
-in the same final.dump, byte for byte. The lift restarts from its start
-(restart/settled.restart), so a run killed during the lift repeats it.
+pour and the lift write (each phase's periodic ones, the lift's among them, and those of the
+phase boundaries) it ends in the same final.dump, byte for byte.
 """
 import json
 import os
@@ -215,10 +214,15 @@ def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tm
     log = kill_during(out, "flexchain: lift by", random.uniform(0.5, 3.0))
     assert "flexchain: lift written" not in log, "the lift was over before the kill"
     assert not (out / "summary.json").exists()
-    assert resume_points(out, "lift")[0] == (2, out / "restart" / "settled.restart")
+    # from the lift's newest periodic restart, or from its start if it had written none yet
+    lift_restarts = sorted(out.glob("restart/lift.[ab].restart"), key=lambda f: f.stat().st_mtime)
+    start = lift_restarts[-1] if lift_restarts else out / "restart" / "settled.restart"
+    assert resume_points(out, "lift")[0] == (2, start)
     log = (out / "log.liggghts").read_text()
     resumed, _ = run_heap(out, "--resume")
-    assert "flexchain: lift by" in (out / "log.resume1.liggghts").read_text()
+    resumed_log = (out / "log.resume1.liggghts").read_text()
+    assert f"read_restart restart/{start.name}" in resumed_log
+    assert ("flexchain: lift resumed after" if lift_restarts else "flexchain: lift by") in resumed_log
     assert (out / "log.liggghts").read_text() == log        # new output goes to new files
     _, summary = uninterrupted
     assert the_heap(resumed) == the_heap(summary)
@@ -271,4 +275,10 @@ def test_a_periodic_restart_goes_with_the_loop_state_of_its_step(tmp_path):
     assert loop_state(restart, 1200) == {"rest_checks_done": "5", "rest_rest_prev": "7.5e-11"}
     assert loop_state(restart, 2400) is None                          # of another step
     assert loop_state(tmp_path / "settled.restart", 0) == {}          # a phase boundary's
+    # the lift's chunks: the steps done and the steps of the whole lift
+    lift = tmp_path / "lift.b.restart"
+    lift.with_suffix(".state").write_text("step 4938\nsteps_done 4938\nsteps_total 119718\n")
+    assert loop_state(lift, 4938) == {"lift_steps_done": "4938", "lift_steps_total": "119718"}
+    lift.with_suffix(".state").write_text("step 4938\nchecks_done 2\nrest_prev 1e-9\n")
+    assert loop_state(lift, 4938) is None                             # not the lift's state
 

@@ -236,12 +236,52 @@ def test_history_from_carries_the_contact_history(run_deck):
     assert np.abs(f_lost[1][-1] - f_plain[1][-1]).max() > 0.1 * np.abs(f_plain[1][-1]).max()
 
 
+def test_a_tube_created_again_from_a_restart_with_edge_step_continues_to_the_bit(run_deck):
+    """A resume during the lift: the run writes a restart after 37 steps and goes on; a second
+    run reads it and creates the tube again under the same ID (its contact history comes from
+    the restart) with edge_step 0. Its forces on a bead at the rim, sliding and rolling, are the
+    first run's to the bit; without edge_step the edge starts again from z0."""
+    z0, start = 0.001, 37
+    bead = Bead(x=(0.008, 0.0, z0 - RAD + 8e-6), v=(0.0, 0.004, 0.0), omega=(0.0, 3.0, 0.0))
+    settings = material_fixes(MAT) + f"pair_style gran {MODEL}\npair_coeff * *\n"
+    first = (HEADER + settings + bead_lines([bead]) + f"timestep {DT!r}\n"
+             + edge_wall(0.008, z0=z0, name="tube") + DUMP
+             + f"run {start}\nwrite_restart edge.restart\nrun {NSTEPS}\n")
+    frames = read_dump(run_deck(first, subdir="resume").workdir / "dump.forces")
+
+    def resumed(more, name):
+        text = ("read_restart edge.restart\nnewton off\ncommunicate single vel yes\n"
+                "neighbor 0.0005 bin\nneigh_modify delay 0\n" + settings + f"timestep {DT!r}\n"
+                + edge_wall(0.008, z0=z0, name="tube", more=more)
+                + DUMP.replace("dump.forces", f"{name}.forces") + f"run {NSTEPS}\n")
+        return read_dump(run_deck(text, subdir="resume").workdir / f"{name}.forces")
+
+    again = resumed(" edge_step 0", "again")
+    anew = resumed("", "anew")
+    assert sorted(again) == list(range(start, start + NSTEPS + 1))
+    force, torque = series(frames, 1)
+    force_again, torque_again = series(again, 1)
+    np.testing.assert_array_equal(force_again, force[start:])
+    np.testing.assert_array_equal(torque_again, torque[start:])
+    # in contact, with a tangential force and a rolling moment, for most of the resumed run
+    assert (np.linalg.norm(force[start:start + 100], axis=1) > 1.0).all()
+    assert np.abs(force[start:start + 100, 1]).min() > 0 and np.abs(torque[start]).max() > 0
+    # without edge_step the edge is back at z0: the bead overlaps the rim more than it did
+    force_anew, _ = series(anew, 1)
+    assert abs(force_anew[1, 2]) > abs(force[start + 1, 2]) * 1.05
+
+
 @pytest.mark.parametrize("wall,message", [
     (edge_wall(0.008, more="").replace("shear z", "shear x"), "use 'shear z v'"),
     (edge_wall(0.008, speed=-0.01), "the edge only rises"),
     (edge_wall(0.008, more=" history_from nowhere"), "'history_from' needs the ID"),
     (edge_wall(0.008) + "reset_timestep 0\n", "Cannot reset timestep with a time-dependent fix"),
-], ids=["shear_x", "descending", "history_from_unknown", "reset_timestep"])
+    (edge_wall(0.008, more=" edge_step -1"), "'edge_step' needs a step from 0 to the current one"),
+    (edge_wall(0.008, more=" edge_step 5"), "'edge_step' needs a step from 0 to the current one"),
+    (f"fix w all wall/gran {MODEL} primitive type 1 zcylinder 0.008 0.0 0.0 edge_step 0\n",
+     "'edge_step' is for zcylinder/edge only"),
+], ids=["shear_x", "descending", "history_from_unknown", "reset_timestep", "edge_step_negative",
+        "edge_step_ahead", "edge_step_not_edge"])
 def test_refused_uses(run_deck, wall, message):
     beads = [Bead(x=(0.0, 0.0, 0.003))]
     with pytest.raises(LiggghtsError, match=message.replace("(", r"\(").replace(")", r"\)")):

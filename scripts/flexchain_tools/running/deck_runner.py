@@ -91,7 +91,7 @@ def resume_points(run_dir: Path, protocol: str) -> list:
 
     Each phase writes two alternating periodic restarts, so that one survives an interruption
     during a write (each continues with its loop_state); a phase boundary writes its own
-    restart. The lift restarts from its start. The pour and the funnel have one phase each."""
+    restart. The pour and the funnel have one phase each."""
     restart = run_dir / "restart"
 
     def newest_first(names):
@@ -103,6 +103,7 @@ def resume_points(run_dir: Path, protocol: str) -> list:
                                               f"{protocol}.b.restart"])]
     points = [(3, f) for f in newest_first(["rest.a.restart", "rest.b.restart",
                                             "lifted.restart"])]
+    points += [(2, f) for f in newest_first(["lift.a.restart", "lift.b.restart"])]
     points += [(2, f) for f in newest_first(["settled.restart"])]
     # A restart of the relaxation (1b) continues 1b: its loop state tells the deck
     # (relax_checks_done > 0).
@@ -168,11 +169,17 @@ def restart_step(run_dir: Path, restart: Path) -> Optional[int]:
     return int(readable.group(1)) if result.returncode == 0 and readable else None
 
 
+# The lines of loop state beside a phase's periodic restart (inputs/periodic_restart.in): the
+# lift's chunks (in.heap_lift), and the rest checks of every other phase (run_until_rest.in).
+LOOP_STATE = {"lift": ("steps_done", "steps_total")}
+REST_CHECK_STATE = ("checks_done", "rest_prev")
+
+
 def loop_state(restart: Path, step: int) -> Optional[dict]:
     """The deck variables that continue the phase's loop of a periodic restart (written at
-    `step`) where it stopped: {} for a phase boundary's restart, None when the state beside the
-    restart (inputs/run_until_rest.in) is missing or of another step (a write interrupted
-    between the two files)."""
+    `step`) where it stopped, each line of its state as ${phase}_<name>: {} for a phase
+    boundary's restart, None when the state beside the restart is missing, incomplete or of
+    another step (a write interrupted between the two files)."""
     periodic = re.fullmatch(r"(\w+)\.[ab]\.restart", restart.name)
     if not periodic:
         return {}
@@ -181,9 +188,9 @@ def loop_state(restart: Path, step: int) -> Optional[dict]:
                      .splitlines())
     except (OSError, ValueError):
         return None
-    if state.get("step") != str(step) or not {"checks_done", "rest_prev"} <= state.keys():
-        return None
     phase = periodic.group(1)
-    return {f"{phase}_checks_done": state["checks_done"],
-            f"{phase}_rest_prev": state["rest_prev"]}
+    names = LOOP_STATE.get(phase, REST_CHECK_STATE)
+    if state.get("step") != str(step) or not set(names) <= state.keys():
+        return None
+    return {f"{phase}_{name}": state[name] for name in names}
 
