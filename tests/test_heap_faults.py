@@ -222,7 +222,8 @@ def test_a_run_killed_during_the_lift_resumes_to_the_same_heap(uninterrupted, tm
     resumed, _ = run_heap(out, "--resume")
     resumed_log = (out / "log.resume1.liggghts").read_text()
     assert f"read_restart restart/{start.name}" in resumed_log
-    assert ("flexchain: lift resumed after" if lift_restarts else "flexchain: lift by") in resumed_log
+    begun = "flexchain: lift resumed after" if lift_restarts else "flexchain: lift by"
+    assert begun in resumed_log
     assert (out / "log.liggghts").read_text() == log        # new output goes to new files
     _, summary = uninterrupted
     assert the_heap(resumed) == the_heap(summary)

@@ -4,8 +4,8 @@ import sys
 import time
 from pathlib import Path
 
-from flexchain_tools.benchmark.bench import (CASE_PACKING, CASES, Bench, BenchOptions, format_report,
-                                             missed_targets)
+from flexchain_tools.benchmark.bench import (CASE_PACKING, CASES, Bench, BenchOptions,
+                                             format_report, missed_targets)
 from flexchain_tools.benchmark.bench_packing import PackingRequest, packing
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.running.liggghts import REPO_ROOT
