@@ -124,6 +124,21 @@ def test_a_dense_large_fill_has_no_overlap_across_chains(tmp_path):
     assert (mol[pairs[:, 0]] != mol[pairs[:, 1]]).sum() > 1000
 
 
+def test_a_tall_fill_grows_in_slabs_that_stack_without_overlap(tmp_path):
+    # 100 chains of 12 in a tube 8 mm wide: at the asked packing of 0.3 the fill would be 0.33 m,
+    # 41 tube widths, so it grows in ceil(41 / SLAB_ASPECT) = 3 slabs of 33 or 34 chains.
+    container = Cylinder(0.004, 1.0)
+    chain_set = build_chains(100, 12, container, packing=0.3, seed=3)
+    write_data_file(chain_set, tmp_path / "chains.data")
+    check_chains(tmp_path / "chains.data", 100, 12, container)
+    z = chain_set.positions[..., 2]
+    slabs = [z[:33], z[33:67], z[67:]]
+    for below, above in zip(slabs, slabs[1:]):
+        assert below.max() + D <= above.min() + TOL     # the slab above starts on its top
+    assert chain_set.fill_height == pytest.approx(z.max() + D / 2)
+    assert 0.1 < chain_set.packing < 0.2
+
+
 def test_same_seed_same_file_other_seed_other_file(tmp_path):
     container = Cylinder(0.02, 0.1)
     for name, seed in (("a", 3), ("b", 3), ("c", 4)):

@@ -18,6 +18,12 @@ many back-offs, starts again near the top of the region. The chains start below 
 holds them at the requested packing fraction; when progress stalls that top rises by a diameter,
 up to the container's height. The number of rounds is bounded, so it never hangs.
 
+A fill taller than SLAB_ASPECT container widths (at the requested packing) grows in slabs of
+that height, one on top of the other, each from its own set of chains: the stalled growth rises
+by a diameter per window, and every chain not yet grown is tried in every round, so a single
+tall fill costs rounds and chains at once (the lab's 34,000 beads in its 16 mm tube took half an
+hour as one fill; in slabs, minutes). No chain crosses from one slab into the next.
+
 Conventions: SI units, the container's axis is z, its base at z = 0, centred on x = y = 0.
 """
 import math
@@ -45,6 +51,8 @@ FAILS_BEFORE_BACKOFF = 3   # rounds without an accepted bead before the tip is r
 BACKOFFS_BEFORE_RESTART = 12
 STALL_PROGRESS = 0.25      # a window of M + 10 rounds placing less than this share of the
                            # missing beads raises the top by one diameter
+SLAB_ASPECT = 20           # container widths: the tallest fill grown at once, at the requested
+                           # packing (a lift of H/D 10 in one slab)
 ANGLE_MARGIN = 1e-9        # rad: keeps the bend angle above theta0 despite rounding
 
 
@@ -65,6 +73,14 @@ class Cylinder:
     @property
     def area(self) -> float:
         return math.pi * self.radius**2
+
+    @property
+    def width(self) -> float:
+        return 2 * self.radius
+
+    def above(self, z) -> "Cylinder":
+        """The part of the cylinder above height z, with its base moved to z = 0."""
+        return Cylinder(self.radius, self.height - z)
 
     def bounds(self) -> np.ndarray:
         return np.array([[-self.radius, self.radius], [-self.radius, self.radius],
@@ -110,6 +126,14 @@ class Box:
     @property
     def area(self) -> float:
         return self.lx * self.ly
+
+    @property
+    def width(self) -> float:
+        return min(self.lx, self.ly)
+
+    def above(self, z) -> "Box":
+        """The part of the box above height z, with its base moved to z = 0."""
+        return Box(self.lx, self.ly, self.lz - z)
 
     def bounds(self) -> np.ndarray:
         return np.array([[-self.lx / 2, self.lx / 2], [-self.ly / 2, self.ly / 2], [0.0, self.lz]])
@@ -235,9 +259,11 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
     The chains start in the part of the container below the height at which the beads' volume
     fraction is `packing` (at least three diameters). When the growth stalls there (a window of
     M + 10 rounds places less than a quarter of the missing beads), that top rises by one
-    diameter, up to the container's height.
-    Raises UserError if the first height is above the container, or if the growth does not
-    finish within `max_rounds` rounds (default: 60 M + 400 plus the rounds for rising to the top).
+    diameter, up to the container's height. A fill taller than SLAB_ASPECT container widths
+    grows in slabs of about equal numbers of chains, each on top of the one below.
+    Raises UserError if the first height is above the container, or if a slab's growth does not
+    finish within `max_rounds` rounds (default: 60 M + 400 plus the rounds for rising to the
+    container's top).
     """
     _check_options(n_chains, chain_length, container, diameter, density, gap, l0, theta0_deg,
                    packing)
@@ -249,23 +275,31 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
             f"at the builder's packing fraction {packing:g} they fill {fill_height:.4g} m; "
             f"use fewer beads, a larger container or a higher --packing (at most 0.3)")
     rng = np.random.default_rng(seed)
-    grower = _Grower(n_chains, chain_length, container, fill_height, diameter,
-                     bond=diameter + gap, max_turn=math.radians(180.0 - theta0_deg), rng=rng)
-    if max_rounds is None:
-        rises = math.ceil((container.height - fill_height) / diameter)
-        max_rounds = 60 * chain_length + 400 + rises * grower.stall_rounds
-    if not grower.run(max_rounds):
-        raise UserError(
-            f"could not place {n_chains} chains of {chain_length} beads in the "
-            f"{container.describe()} within {max_rounds} rounds ({grower.placed_beads()} of "
-            f"{n_chains * chain_length} beads placed, filling up to {grower.top:.4g} m; random "
-            f"growth reaches a volume fraction of at most about 0.3 for free beads and 0.13 to "
-            f"0.16 for chains); use fewer beads or a "
-            f"larger container")
-    positions = grower.positions.reshape(n_chains, chain_length, 3)
-    fill_height = float(positions[..., 2].max() + diameter / 2)
-    return ChainSet(positions, diameter, density, gap, l0, theta0_deg, container, fill_height,
-                    volume / (container.area * fill_height), seed)
+    slabs = math.ceil(fill_height / (SLAB_ASPECT * container.width))
+    slab_chains = np.diff(np.round(np.linspace(0, n_chains, slabs + 1)).astype(int))
+    parts, base = [], 0.0
+    for count in slab_chains:
+        room = container.above(base)
+        top = min(max(count * chain_length * bead_volume(diameter) / (packing * room.area),
+                      3 * diameter), room.height)
+        grower = _Grower(count, chain_length, room, top, diameter, bond=diameter + gap,
+                         max_turn=math.radians(180.0 - theta0_deg), rng=rng)
+        rounds = grower.default_max_rounds() if max_rounds is None else max_rounds
+        if not grower.run(rounds):
+            placed = sum(part.shape[0] for part in parts) * chain_length
+            raise UserError(
+                f"could not place {n_chains} chains of {chain_length} beads in the "
+                f"{container.describe()} within {rounds} rounds ({placed + grower.placed_beads()} "
+                f"of {n_chains * chain_length} beads placed, filling up to "
+                f"{base + grower.top:.4g} m; random growth reaches a volume fraction of at most "
+                f"about 0.3 for free beads and 0.13 to 0.16 for chains); use fewer beads or a "
+                f"larger container")
+        part = grower.positions.reshape(count, chain_length, 3) + [0.0, 0.0, base]
+        parts.append(part)
+        base = float(part[..., 2].max() + diameter / 2)
+    positions = np.concatenate(parts)
+    return ChainSet(positions, diameter, density, gap, l0, theta0_deg, container, base,
+                    volume / (container.area * base), seed)
 
 
 class _Grower:
@@ -292,6 +326,11 @@ class _Grower:
 
     def placed_beads(self) -> int:
         return int(self.length.sum())
+
+    def default_max_rounds(self) -> int:
+        """60 M + 400 rounds, plus those of rising to the container's top."""
+        rises = math.ceil((self.container.height - self.top) / self.d)
+        return 60 * self.m + 400 + rises * self.stall_rounds
 
     def run(self, max_rounds) -> bool:
         total = self.n_chains * self.m
