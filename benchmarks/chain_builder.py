@@ -2,6 +2,7 @@
 
 Run from the repository root:
     PYTHONPATH=scripts .venv/bin/python benchmarks/chain_builder.py [--repeat 2] [--beads 100000]
+        [--cylinder R H] [--packing 0.15]
 Each run is the command line itself in a fresh process (imports, growth, writing the data file);
 it prints a Markdown table for BENCHMARKS.md.
 """
@@ -24,6 +25,8 @@ def main():
     parser.add_argument("--repeat", type=int, default=2)
     # 100,000 beads at the default packing 0.15 fill 0.089 m of a 0.1 m radius cylinder
     parser.add_argument("--cylinder", type=float, nargs=2, default=[0.1, 0.15])
+    # heap and bench ask for 0.3 (chain_builder.BUILD_PACKING)
+    parser.add_argument("--packing", type=float, default=0.15)
     args = parser.parse_args()
     env = dict(os.environ, PYTHONPATH=str(REPO / "scripts"))
     print(f"load average before: {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores")
@@ -35,6 +38,7 @@ def main():
                 output = Path(folder) / f"m{m}_{repeat}.data"
                 command = [sys.executable, "-m", "flexchain_tools", "build-chains", "-M", str(m),
                            "--beads", str(args.beads), "--cylinder", *map(str, args.cylinder),
+                           "--packing", str(args.packing),
                            "--seed", str(repeat + 1), "-o", str(output)]
                 start = time.perf_counter()
                 result = subprocess.run(command, env=env, check=True, capture_output=True,

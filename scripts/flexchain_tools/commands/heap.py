@@ -1,4 +1,5 @@
 """`flexchain heap`: build chains, form a heap, print its regime and angle of repose."""
+import argparse
 import json
 from pathlib import Path
 
@@ -6,8 +7,10 @@ from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.overlap import describe_overlaps
 from flexchain_tools.measure.repose import PILE
+from flexchain_tools.model.calibrated import UNCALIBRATED_MU, calibrated_case, default_mu
 from flexchain_tools.model.heap_case import (BASES, DEFAULT_PROTOCOL, FUNNEL_MOUTH_DIAMETER,
-                                             FUNNEL_TIP_GAP, PROTOCOLS, case_name, make_case)
+                                             FUNNEL_TIP_GAP, PROTOCOLS, case_name,
+                                             container_radius, make_case)
 from flexchain_tools.model.presets import PRESETS
 from flexchain_tools.running.heap import create_run_folder, run_heap
 from flexchain_tools.running.liggghts import LIGGGHTS_BINARY, REPO_ROOT, mpirun_prefix
@@ -25,9 +28,10 @@ GRID_OPTIONS = ("chain_length", "mu", "beads", "lift_speed", "kn", "aspect_ratio
 SMALLEST_TUBE_MM = 1.0
 
 
-def add_case_options(parser, lists=(), without=()):
+def add_case_options(parser, lists=(), without=(), calibrated=False):
     """The options that define a case; those named in `lists` (of GRID_OPTIONS) take lists,
-    those in `without` are left out (the command sets them)."""
+    those in `without` are left out (the command sets them). With `calibrated`, --mu and
+    --protocol default to the chain length's calibration (with_calibrated_defaults)."""
     def option(name, *flags, default=None, **kwargs):
         if name in without:
             return
@@ -38,8 +42,17 @@ def add_case_options(parser, lists=(), without=()):
 
     option("chain_length", "--chain-length", "-M", type=int, default=12,
            help="beads per chain M (default 12)")
-    option("mu", "--mu", type=float, default=0.3,
-           help="friction coefficient mu_s = mu_r of beads and walls (default 0.3)")
+    if calibrated:
+        single = calibrated_case(1)
+        option("mu", "--mu", type=float,
+               help=f"friction coefficient mu_s = mu_r of beads and walls (default: the "
+                    f"calibrated mu of the chain length's group, {single.mu:g} for single "
+                    f"beads; {UNCALIBRATED_MU:g} for chains, not calibrated yet; "
+                    f"docs/validation.md)")
+    else:
+        option("mu", "--mu", type=float, default=UNCALIBRATED_MU,
+               help=f"friction coefficient mu_s = mu_r of beads and walls (default "
+                    f"{UNCALIBRATED_MU:g})")
     if "protocol" not in without:
         parser.add_argument("--protocol", choices=PROTOCOLS,
                             help=f"pour: from a hopper through a wide funnel onto a finite "
@@ -49,7 +62,11 @@ def add_case_options(parser, lists=(), without=()):
                                  f"with the heap, {1e2 * FUNNEL_TIP_GAP:g} cm above its top, onto "
                                  f"a plate (the lift and the funnel are the model's source's "
                                  f"protocols; default {DEFAULT_PROTOCOL}, or the preset's: "
-                                 f"lab-full is a lift); see docs/heaps.md")
+                                 f"lab-full is a lift"
+                                 + ("; with the default preset and no --base, the lab case "
+                                    "that the chain length's mu was calibrated on: M = 1 a "
+                                    "lift at D = 16 mm, H/D 4, 5 mm/s" if calibrated else "")
+                                 + "); see docs/heaps.md")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (720 beads at 1e5 N/m), default (4,800 beads, 9,600 at "
                              "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
@@ -96,6 +113,27 @@ def case_from_args(args, **grid):
                      tube_diameter=metres_of_tube(values["tube_diameter"]))
 
 
+def with_calibrated_defaults(args):
+    """heap's args with the calibration of the chain length's group filled in: its mu unless
+    --mu is given; on the default preset with neither --protocol nor --base, the lab case it was
+    calibrated on (protocol, tube, H/D, lift speed), each unless given. With both --beads and
+    --aspect-ratio the tube follows from them, so the calibration's tube is not set."""
+    values = vars(args).copy()
+    if values["mu"] is None:
+        values["mu"] = default_mu(args.chain_length)
+    lab = calibrated_case(args.chain_length)
+    if (lab is not None and args.preset == "default" and args.protocol is None
+            and args.base is None):
+        values["protocol"] = lab.protocol
+        if values["lift_speed"] is None:
+            values["lift_speed"] = lab.lift_speed
+        if values["tube_diameter"] is None and None in (args.beads, args.aspect_ratio):
+            values["tube_diameter"] = 1e3 * lab.tube_diameter
+        if values["aspect_ratio"] is None and values["beads"] is None:
+            values["aspect_ratio"] = lab.aspect_ratio
+    return argparse.Namespace(**values)
+
+
 def metres_of_tube(millimetres):
     """--tube-diameter (mm) in metres; a value that looks like metres is refused with a hint."""
     if millimetres is None:
@@ -119,7 +157,7 @@ def register(subparsers):
         description="Build chains, run inputs/in.heap_<protocol> under mpirun, classify the heap "
                     "at rest (pile, partial, column, layer or edge), measure the angle of repose "
                     "of a pile and write summary.json in the run folder.")
-    add_case_options(parser)
+    add_case_options(parser, calibrated=True)
     parser.add_argument("--replicas", type=int, default=1, metavar="K",
                         help="run K chain seeds (seed, seed + 1, ...), each in a sub-folder "
                              "seed<S>; summary.json then holds every replica and the mean, "
@@ -162,7 +200,8 @@ def run(args, extra):
     if args.nprocs < 1:
         raise UserError(f"--np must be at least 1, got {args.nprocs}")
     check_replicas(args.replicas)
-    case = case_from_args(args)
+    case = case_from_args(with_calibrated_defaults(args))
+    print(describe_case(case, args.nprocs))
     processors = parse_processors(args.processors, case.protocol, args.nprocs)
     out = args.out or default_out(case, args.replicas)
     if args.prepare_only:
@@ -210,6 +249,37 @@ def print_replicas(summary):
         print(f"seed {record['seed']}: ", end="")
         print_outputs(record)
     print_aggregate(summary["aggregate"])
+
+
+def describe_case(case, nprocs) -> str:
+    """The case as the lab would name it: method and its container, H/D, beads and mass, chain
+    length, mu and whether it is the calibrated one."""
+    if case.protocol == "lift":
+        method = (f"cylinder lift, D = {2e3 * container_radius(case):.1f} mm, aiming at H/D "
+                  f"{case.aspect_ratio:.3g}, lifted at {1e3 * case.preset.lift_speed:g} mm/s")
+    elif case.protocol == "funnel":
+        method = (f"the lab's funnel, a {1e3 * FUNNEL_MOUTH_DIAMETER:g} mm mouth "
+                  f"{1e2 * FUNNEL_TIP_GAP:g} cm above the heap")
+    else:
+        method = f"pour (ours) through a wide funnel onto a {case.base} disk"
+    lab = calibrated_case(case.chain_length)
+    if lab is None:
+        status = "not calibrated yet for chains"
+    elif case.mu == lab.mu:
+        status = (f"calibrated for {lab.group} to the lab's {lab.target_angle_deg:g} deg, "
+                  f"docs/validation/{lab.study}")
+    else:
+        status = f"not the calibrated {lab.mu:g} of {lab.group}"
+    return (f"case: {method}; {case.n_beads} beads ({1e3 * case.bead_mass:.1f} g) of M = "
+            f"{case.chain_length}; mu = {case.mu:g} ({status}); k_n = {_power_of_ten(case.preset.kn)} "
+            f"N/m; "
+            f"seed {case.seed}; {nprocs} rank(s)")
+
+
+def _power_of_ten(value) -> str:
+    """1e4 for 10000.0, as the docs write stiffnesses; other values as %g."""
+    mantissa, exponent = f"{value:e}".split("e")
+    return f"1e{int(exponent)}" if float(mantissa) == 1 else f"{value:g}"
 
 
 def print_how_to_run(folder, protocol, nprocs, processors=None):
