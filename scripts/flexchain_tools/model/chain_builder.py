@@ -21,8 +21,8 @@ up to the container's height. The number of rounds is bounded, so it never hangs
 A fill taller than SLAB_ASPECT container widths (at the requested packing) grows in slabs of
 that height, one on top of the other, each from its own set of chains: the stalled growth rises
 by a diameter per window, and every chain not yet grown is tried in every round, so a single
-tall fill costs rounds and chains at once (the lab's 34,000 beads in its 16 mm tube took half an
-hour as one fill; in slabs, minutes). No chain crosses from one slab into the next.
+tall fill costs rounds and chains at once (the lab's 34,000 beads in its 16 mm tube took 19 min
+as one fill; in 8 slabs, 98 s). No chain crosses from one slab into the next.
 
 Conventions: SI units, the container's axis is z, its base at z = 0, centred on x = y = 0.
 """
@@ -275,7 +275,7 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
             f"at the builder's packing fraction {packing:g} they fill {fill_height:.4g} m; "
             f"use fewer beads, a larger container or a higher --packing (at most 0.3)")
     rng = np.random.default_rng(seed)
-    slabs = math.ceil(fill_height / (SLAB_ASPECT * container.width))
+    slabs = min(math.ceil(fill_height / (SLAB_ASPECT * container.width)), n_chains)
     slab_chains = np.diff(np.round(np.linspace(0, n_chains, slabs + 1)).astype(int))
     parts, base = [], 0.0
     for count in slab_chains:
