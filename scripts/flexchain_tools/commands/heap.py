@@ -7,7 +7,8 @@ from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.overlap import describe_overlaps
 from flexchain_tools.measure.repose import PILE
-from flexchain_tools.model.calibrated import UNCALIBRATED_MU, calibrated_case, default_mu
+from flexchain_tools.model.calibrated import (UNCALIBRATED_MU, calibrated_case, default_mu,
+                                             describe_calibration, group_of)
 from flexchain_tools.model.heap_case import (BASES, DEFAULT_PROTOCOL, FUNNEL_MOUTH_DIAMETER,
                                              FUNNEL_TIP_GAP, PROTOCOLS, case_name,
                                              container_radius, make_case)
@@ -43,11 +44,10 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
     option("chain_length", "--chain-length", "-M", type=int, default=12,
            help="beads per chain M (default 12)")
     if calibrated:
-        single = calibrated_case(1)
         option("mu", "--mu", type=float,
                help=f"friction coefficient mu_s = mu_r of beads and walls (default: the "
-                    f"calibrated mu of the chain length's group, {single.mu:g} for single "
-                    f"beads; {UNCALIBRATED_MU:g} for chains, not calibrated yet; "
+                    f"calibrated mu of the chain length's group, {calibrated_case(1).mu:g} "
+                    f"for single beads; {UNCALIBRATED_MU:g} for chains, not calibrated yet; "
                     f"docs/validation.md)")
     else:
         option("mu", "--mu", type=float, default=UNCALIBRATED_MU,
@@ -63,9 +63,10 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
                                  f"a plate (the lift and the funnel are the model's source's "
                                  f"protocols; default {DEFAULT_PROTOCOL}, or the preset's: "
                                  f"lab-full is a lift"
-                                 + ("; with the default preset and no --base, the lab case "
-                                    "that the chain length's mu was calibrated on: M = 1 a "
-                                    "lift at D = 16 mm, H/D 4, 5 mm/s" if calibrated else "")
+                                 + (f"; with the default preset and no --base, the lab "
+                                    f"case that the chain length's mu was calibrated on: "
+                                    f"{describe_calibration(calibrated_case(1))}"
+                                    if calibrated else "")
                                  + "); see docs/heaps.md")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (720 beads at 1e5 N/m), default (4,800 beads, 9,600 at "
@@ -264,15 +265,15 @@ def describe_case(case, nprocs) -> str:
         method = f"pour (ours) through a wide funnel onto a {case.base} disk"
     lab = calibrated_case(case.chain_length)
     if lab is None:
-        status = "not calibrated yet for chains"
+        status = f"not calibrated yet for {group_of(case.chain_length)}"
     elif case.mu == lab.mu:
         status = (f"calibrated for {lab.group} to the lab's {lab.target_angle_deg:g} deg, "
                   f"docs/validation/{lab.study}")
     else:
         status = f"not the calibrated {lab.mu:g} of {lab.group}"
+    stiffness = _power_of_ten(case.preset.kn)
     return (f"case: {method}; {case.n_beads} beads ({1e3 * case.bead_mass:.1f} g) of M = "
-            f"{case.chain_length}; mu = {case.mu:g} ({status}); k_n = {_power_of_ten(case.preset.kn)} "
-            f"N/m; "
+            f"{case.chain_length}; mu = {case.mu:g} ({status}); k_n = {stiffness} N/m; "
             f"seed {case.seed}; {nprocs} rank(s)")
 
 

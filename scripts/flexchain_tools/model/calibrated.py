@@ -42,6 +42,12 @@ def calibrated_case(chain_length: int) -> Optional[CalibratedCase]:
     return CALIBRATED.get(group_of(chain_length))
 
 
+def describe_calibration(case: CalibratedCase) -> str:
+    """The calibrated case in a few words, e.g. for --help."""
+    return (f"{case.group}, a {case.protocol} at D = {1e3 * case.tube_diameter:g} mm, H/D "
+            f"{case.aspect_ratio:g}, {1e3 * case.lift_speed:g} mm/s, mu = {case.mu:g}")
+
+
 def default_mu(chain_length: int) -> float:
     case = calibrated_case(chain_length)
     return UNCALIBRATED_MU if case is None else case.mu
