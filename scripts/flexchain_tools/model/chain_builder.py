@@ -268,7 +268,7 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
     _check_options(n_chains, chain_length, container, diameter, density, gap, l0, theta0_deg,
                    packing)
     volume = n_chains * chain_length * bead_volume(diameter)
-    fill_height = max(volume / (packing * container.area), 3 * diameter)
+    fill_height = _start_height(n_chains * chain_length, diameter, packing, container.area)
     if fill_height > container.height:
         raise UserError(
             f"{n_chains} chains of {chain_length} beads do not fit in the {container.describe()}: "
@@ -280,8 +280,7 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
     parts, base = [], 0.0
     for count in slab_chains:
         room = container.above(base)
-        top = min(max(count * chain_length * bead_volume(diameter) / (packing * room.area),
-                      3 * diameter), room.height)
+        top = min(_start_height(count * chain_length, diameter, packing, room.area), room.height)
         grower = _Grower(count, chain_length, room, top, diameter, bond=diameter + gap,
                          max_turn=math.radians(180.0 - theta0_deg), rng=rng)
         rounds = grower.default_max_rounds() if max_rounds is None else max_rounds
@@ -300,6 +299,12 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
     positions = np.concatenate(parts)
     return ChainSet(positions, diameter, density, gap, l0, theta0_deg, container, base,
                     volume / (container.area * base), seed)
+
+
+def _start_height(n_beads, diameter, packing, area) -> float:
+    """The height (m) below which `n_beads` fill a container's cross-section `area` (m^2) at
+    volume fraction `packing`, and at least three bead diameters: where their growth starts."""
+    return max(n_beads * bead_volume(diameter) / (packing * area), 3 * diameter)
 
 
 class _Grower:
