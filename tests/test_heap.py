@@ -316,3 +316,15 @@ def test_the_pour_lands_on_its_rough_base_and_is_measured_about_its_centre(liggg
     # the heap is measured about the funnel's axis, from the top of the base's layer of beads
     assert np.hypot(*outputs["centre_m"]) < 0.1 * base and outputs["base_z_m"] == 0.002
     assert outputs["height_m"] > 3 * 0.002
+
+
+def test_the_lab_full_preset_restarts_ten_times_between_dumps(tmp_path):
+    """Its dumps are 10 s of simulated time apart (hours on a workstation); its restarts 1 s,
+    so that a stopped run resumes from close to where it stopped."""
+    out = tmp_path / "lab"
+    assert flexchain("heap", "--preset", "lab-full", "-M", 12, "--aspect-ratio", 2,
+                     "--prepare-only", "--out", out).returncode == 0
+    words = (out / "deck.vars").read_text().split()
+    variables = dict(zip(words[1::3], words[2::3]))
+    assert float(variables["dump_time"]) == 10.0
+    assert float(variables["restart_time"]) == 1.0

@@ -69,7 +69,8 @@ class Preset:
     lift_speed: float         # (m/s)
     max_settle_time: float    # (s) settle in the tube; pour: added to max_rest_time
     max_rest_time: float      # (s) heap at rest after the lift; pour: the whole pour
-    dump_time: float          # (s) between dumps and periodic restarts
+    dump_time: float          # (s) between dumps
+    restart_time: float       # (s) between periodic restarts: what a stopped run can lose
 
     @property
     def dt(self) -> float:
@@ -95,22 +96,23 @@ DEFAULT_BEADS = ((1, 4800), (4, 4800), (12, 9600), (24, 4800))
 
 # The lab's own experiment (the model's source, docs/cluster.md): 1.2 kg of its 2 mm brass
 # beads, about 34,000, in its 16 mm cylinder, lifted at its 1 mm/s: a column about 1.7 m tall.
-# Dumps and restarts every 10 s of the lift's 1,700 s.
+# Dumps every 10 s of the lift's 1,700 s; a restart every 1 s (1.2e5 steps, about 13 min on 2
+# ranks of a 2-core workstation), so that a stopped run loses little.
 LAB_FULL_BEADS = 34000
 
 PRESETS = {
     "quick": Preset("quick", n_beads=720, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                     kn=1e5, lift_speed=0.15,
-                    max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05),
+                    max_settle_time=0.4, max_rest_time=0.6, dump_time=0.05, restart_time=0.05),
     "default": Preset("default", n_beads=DEFAULT_BEADS, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                       kn=1e4, lift_speed=0.05,
-                      max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1),
+                      max_settle_time=0.6, max_rest_time=1.5, dump_time=0.1, restart_time=0.1),
     "paper": Preset("paper", n_beads=40000, aspect_ratios=PROVISIONAL_ASPECT_RATIOS,
                     kn=1e6, lift_speed=0.02,
-                    max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1),
+                    max_settle_time=1.0, max_rest_time=3.0, dump_time=0.1, restart_time=0.1),
     "lab-full": Preset("lab-full", n_beads=LAB_FULL_BEADS,
                        aspect_ratios=PROVISIONAL_ASPECT_RATIOS, kn=1e4, lift_speed=0.001,
-                       max_settle_time=2.0, max_rest_time=3.0, dump_time=10.0),
+                       max_settle_time=2.0, max_rest_time=3.0, dump_time=10.0, restart_time=1.0),
 }
 # What a preset fixes beyond its size and numerics: the lab's experiment is a lift in its
 # 16 mm cylinder (m), which its beads fill to the H/D they settle to.

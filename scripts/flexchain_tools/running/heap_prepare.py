@@ -43,7 +43,7 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     reach = 1.5 * max(radius, r15) + 5 * d0
     variables = {"inputs": INPUTS, "settings": INPUTS / "model.settings",
                  "data_file": "chains.data", "kn": p.kn, "kt": p.kn, "dt": p.dt, "mu": case.mu,
-                 "dump_time": p.dump_time, "restart_time": p.dump_time}
+                 "dump_time": p.dump_time, "restart_time": p.restart_time}
     if case.protocol == "lift":
         # The tube is a primitive wall of the deck (zcylinder, then zcylinder/edge for the lift):
         # no mesh.
