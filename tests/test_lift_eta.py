@@ -11,13 +11,17 @@ from dataclasses import replace
 import pytest
 
 from flexchain_tools.core.checkout import REPO_ROOT
+from flexchain_tools.measure.run_folder import RunFolder
 from flexchain_tools.running.deck_runner import Progress
 from flexchain_tools.running.lift_eta import LiftEta, LiftSchedule, lift_schedule
+from flexchain_tools.running.run_log import thermo_tables
 
 SCHEDULE = LiftSchedule(dt=1e-5, lift_speed=0.01, bead_diameter=0.002, tube_radius=0.008,
                         column_height=0.064, max_settle_steps=60000, check_steps=1000,
                         max_rest_steps=150000, rest_ke=1e-10, angle_deg=35.0)
-HEADER = "Step Atoms c_ke c_erot v_ke_per_bead c_zmax"
+# inputs/heap_output.in's thermo_style custom step atoms c_ke c_erot v_ke_per_bead c_zmax, as
+# LIGGGHTS prints its header (IDs without their prefix, cut to 8 characters)
+HEADER = "    Step    Atoms             ke           erot       ke_per_b           zmax "
 PER_STEP = SCHEDULE.lift_speed * SCHEDULE.dt          # the tube's rise per step, m
 
 
@@ -130,3 +134,14 @@ def test_the_accuracy_benchmark_replays_a_real_lift(quick_run):
     assert row[0].endswith(quick_run.name) and row[1] == summary["outputs"]["regime"]
     assert int(row[3]) == summary["timings"]["steps"]
     assert len(row) == 4 + 5 and all(re.fullmatch(r"-?\d+", value) for value in row[4:])
+
+
+def test_the_estimate_follows_the_highest_bead_and_the_energy_of_a_real_log(quick_run):
+    """The thermo columns are found by the names that LIGGGHTS prints: fed the quick lift's log,
+    the estimate holds its last row's highest bead and kinetic energy per bead."""
+    eta = LiftEta(lift_schedule(RunFolder.open(quick_run).variables, 12))
+    log = (quick_run / "log.liggghts").read_text()
+    for line in log.splitlines():
+        eta.feed(line)
+    last = thermo_tables(log)[-1].iloc[-1]
+    assert eta.zmax == last["zmax"] and eta.ke == last["ke_per_b"]

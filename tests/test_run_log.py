@@ -5,8 +5,8 @@ import pytest
 
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.running.run_log import (SECTIONS, LammpsError, LiggghtsError, RunError,
-                                             failure, last_run_timing, run_checked, run_loops,
-                                             thermo_tables)
+                                             failure, last_run_timing, liggghts_thermo_name,
+                                             run_checked, run_loops, thermo_tables)
 
 # The end of a real LIGGGHTS 3.8.0 screen output (tests/decks/in.stock_settle, `-var steps 100`,
 # after a first run of 50 steps added here): no Bond line (no molecules) and no Modfy line, which
@@ -153,3 +153,11 @@ def test_run_checked_raises_the_class_asked_for_with_the_reason_and_the_tail(tmp
     assert run_checked([sys.executable, "-c", "print('ok')"], tmp_path, LammpsError) == "ok\n"
     with pytest.raises(LammpsError, match="LAMMPS exited with code 3"):
         run_checked([sys.executable, "-c", "raise SystemExit(3)"], tmp_path, LammpsError)
+
+
+def test_liggghts_names_a_thermo_column_by_the_first_8_characters_of_its_id():
+    assert liggghts_thermo_name("c_zmax") == "zmax"
+    assert liggghts_thermo_name("v_ke_per_bead") == "ke_per_b"
+    assert liggghts_thermo_name("f_wall") == "wall"
+    with pytest.raises(ValueError, match="not a compute, fix or variable keyword: step"):
+        liggghts_thermo_name("step")

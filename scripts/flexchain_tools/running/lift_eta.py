@@ -30,6 +30,7 @@ from typing import Optional
 
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.model.presets import bead_diameter
+from flexchain_tools.running.run_log import liggghts_thermo_name
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
 SETTLE_PHASES = ("setup", "settle", "relax")
@@ -38,6 +39,10 @@ SETTLE_PHASES = ("setup", "settle", "relax")
 # (20 mm/s), 76-78 mm at H/D 40 (docs/heaps.md, "Progress").
 STANDING_DIAMETERS = 4.1
 _SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
+# The columns of inputs/heap_output.in's thermo_style that the estimate follows, as LIGGGHTS
+# prints them: the highest bead and the kinetic energy per bead.
+ZMAX = liggghts_thermo_name("c_zmax")
+KE_PER_BEAD = liggghts_thermo_name("v_ke_per_bead")
 
 
 @dataclass(frozen=True)
@@ -124,8 +129,8 @@ class LiftEta:
         elif self.columns and len(fields) == len(self.columns) and fields[0].isdigit():
             row = dict(zip(self.columns, fields))
             self.step = int(row["Step"])
-            self.zmax = float(row["c_zmax"]) if "c_zmax" in row else self.zmax
-            self.ke = float(row["v_ke_per_bead"]) if "v_ke_per_bead" in row else self.ke
+            self.zmax = float(row[ZMAX]) if ZMAX in row else self.zmax
+            self.ke = float(row[KE_PER_BEAD]) if KE_PER_BEAD in row else self.ke
 
     def _lift_steps_left(self, lifted) -> float:
         s = self.schedule

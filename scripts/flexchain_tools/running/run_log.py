@@ -115,6 +115,15 @@ def last_run_timing(log_text: str, program: str) -> dict:
             "breakdown": {name: found.get(name, 0.0) for name in SECTIONS}}
 
 
+def liggghts_thermo_name(keyword: str) -> str:
+    """The column name that LIGGGHTS prints in its thermo header for a `thermo_style custom`
+    keyword that is a compute, fix or variable (c_ID, f_ID, v_ID): the first 8 characters of the
+    ID (its thermo.cpp), so `v_ke_per_bead` is `ke_per_b`. (LAMMPS prints the keyword whole.)"""
+    if keyword[:2] not in ("c_", "f_", "v_"):
+        raise ValueError(f"not a compute, fix or variable keyword: {keyword}")
+    return keyword[2:10]
+
+
 def thermo_tables(log_text: str) -> list:
     """The thermo output of each `run` in a log, as DataFrames with the header's columns."""
     tables = []
