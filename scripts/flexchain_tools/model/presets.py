@@ -95,7 +95,7 @@ class Preset:
 DEFAULT_BEADS = ((1, 4800), (4, 4800), (12, 9600), (24, 4800))
 
 # The lab's own experiment (the model's source, docs/cluster.md): 1.2 kg of its 2 mm brass
-# beads, about 34,000, in its 16 mm cylinder, lifted at its 1 mm/s: a column about 1.7 m tall.
+# beads, about 34,000, in its 16 mm cylinder, lifted at its 1 mm/s: a column about 1.5 m tall.
 # Dumps every 10 s of the lift's 1,700 s; a restart every 1 s (1.2e5 steps, about 13 min on 2
 # ranks of a 2-core workstation), so that a stopped run loses little.
 LAB_FULL_BEADS = 34000
