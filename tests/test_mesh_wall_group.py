@@ -11,7 +11,7 @@ beads 3 and 4 not.
 import numpy as np
 import pytest
 
-from contact_reference import (HEADER, Bead, Material, bead_lines, contact_series,
+from contact_reference import (DUMP, HEADER, Bead, Material, bead_lines, contact_series,
                                material_fixes, read_dump, series)
 from flexchain_tools.model import meshes
 
@@ -20,12 +20,8 @@ MAT = Material()                   # k_n = k_t = 1e6 N/m, beta = 0.2, mu = mu_r 
 DT = 1e-7
 NSTEPS = 40
 OVERLAP = 2e-6
-R = 0.001                          # the beads' radius (diameter 2 mm)
-
-DUMP = """\
-dump d all custom 1 dump.forces id fx fy fz tqx tqy tqz
-dump_modify d sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
-"""
+R = Bead(x=(0.0, 0.0, 0.0)).radius  # the reference bead's (diameter 2 mm)
+DISK_RADIUS = 0.009
 
 
 def _on_triangle(k, v, omega, rho=0.006):
@@ -48,7 +44,7 @@ def deck(mesh_group, wall_group):
     text += "group held id 1 2\n"
     text += f"fix plate {mesh_group} mesh/surface file disk.stl type 1 curvature 1\n"
     text += f"fix plate_wall {wall_group} wall/gran {MODEL} mesh n_meshes 1 meshes plate\n"
-    return text + f"timestep {DT!r}\n" + DUMP + f"run {NSTEPS}\n"
+    return text + f"timestep {DT!r}\n" + DUMP.format(every=1) + f"run {NSTEPS}\n"
 
 
 @pytest.fixture
@@ -57,7 +53,7 @@ def forces(run_deck, tmp_path):
     def run(mesh_group, wall_group):
         folder = tmp_path / f"{mesh_group}-{wall_group}"
         folder.mkdir()
-        meshes.write_stl(folder / "disk.stl", meshes.disk(0.009, 0.0), "disk")
+        meshes.write_stl(folder / "disk.stl", meshes.disk(DISK_RADIUS, 0.0), "disk")
         frames = read_dump(run_deck(deck(mesh_group, wall_group),
                                     subdir=folder.name).workdir / "dump.forces")
         assert sorted(frames) == list(range(NSTEPS + 1))
@@ -69,14 +65,14 @@ def test_each_bead_touches_the_disk_inside_one_triangle():
     """The reference's plane contact holds only if the contact circle, of radius
     sqrt(2 R overlap), lies inside one triangle: twice that from its edges and its corners."""
     contact_radius = np.sqrt(2 * R * OVERLAP)
-    triangles = meshes.disk(0.009, 0.0)
+    triangles = meshes.disk(DISK_RADIUS, 0.0)
     assert len(triangles) == 72
+    corners = triangles.reshape(-1, 3)[:, :2]
     for bead in BEADS:
         xy = np.array(bead.x[:2])
         angle = np.degrees(np.arctan2(xy[1], xy[0])) % 360.0
         to_side = min(angle % 5.0, 5.0 - angle % 5.0)
         assert np.linalg.norm(xy) * np.sin(np.radians(to_side)) > 2 * contact_radius
-        corners = triangles.reshape(-1, 3)[:, :2]
         assert np.linalg.norm(corners - xy, axis=1).min() > 2 * contact_radius
 
 
