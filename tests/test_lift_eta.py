@@ -68,6 +68,14 @@ def test_the_lift_ends_at_the_expected_cone_then_at_the_highest_bead():
     assert eta.remaining() == pytest.approx(1000)
 
 
+@pytest.mark.parametrize("aspect_ratio, rise_mm", [(10, 66), (20, 66), (40, 77), (93.3, 110)])
+def test_a_column_of_chains_gives_way_where_the_recorded_lifts_did(aspect_ratio, rise_mm):
+    # the tube's rise at the end of the lifts of M = 12 in the 16 mm tube (docs/heaps.md)
+    chains = replace(SCHEDULE, chain_length=12)
+    rise = chains.standing_rise(aspect_ratio * 0.016)
+    assert rise == pytest.approx(rise_mm * 1e-3, rel=0.03)
+
+
 def test_a_column_of_chains_is_expected_to_stand_until_the_tube_is_4_1_diameters_up():
     chains = replace(SCHEDULE, chain_length=12, column_height=0.32)
     standing = 4.1 * 0.016                       # the tube's rise when the foot gives way

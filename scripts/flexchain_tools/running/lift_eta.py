@@ -13,8 +13,8 @@ The estimate follows what the deck does:
   h = (3 R^2 H tan^2(angle))^(1/3) (R the tube's radius, H the settled column's height), or
   the highest bead if that is lower. A column of chains stands in the tube until its exposed
   foot gives way: the whole column then falls into a heap below the tube's bottom, and the lift
-  ends. So for chains (M > 1) the tube is expected to rise by STANDING_DIAMETERS tube diameters
-  (at most the column's height plus the 2 diameters), unless the cone's end is higher. Once the
+  ends. So for chains (M > 1) the tube is expected to rise by `standing_rise` (at most the
+  column's height plus the 2 diameters), unless the cone's end is higher. Once the
   tube is above that end, the highest bead of each thermo line is the end height: a column
   that still stands, or fell over high, is followed as it is.
 - the rest runs until the kinetic energy per bead is below the threshold at two checks of
@@ -34,10 +34,14 @@ from flexchain_tools.running.run_log import liggghts_thermo_name
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
 SETTLE_PHASES = ("setup", "settle", "relax")
-# The tube's rise, in tube diameters, at which a column of chains gave way: the columns of
-# M = 12 in the 16 mm tube at mu = 0.3 ended their lift 66 mm up at H/D 10 (40 mm/s) and 20
-# (20 mm/s), 76-78 mm at H/D 40 (docs/heaps.md, "Progress").
-STANDING_DIAMETERS = 4.1
+# The tube's rise, in tube diameters, at which a column of chains gave way grows with the
+# column's aspect ratio: the columns of M = 12 in the 16 mm tube at mu = 0.3 ended their lift
+# 66 mm up (4.1 D) at H/D 10 (40 mm/s) and 20 (20 mm/s), 76-78 mm (4.8 D) at H/D 40 and 110 mm
+# (6.9 D) at H/D 93 (20 mm/s; docs/heaps.md, "Progress"). The rise is taken as the line through
+# the last two, and at least 4.1 D.
+STANDING_DIAMETERS_MIN = 4.1
+STANDING_DIAMETERS_AT_ZERO = 3.24
+STANDING_DIAMETERS_PER_ASPECT = 0.039
 _SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
 # The columns of inputs/heap_output.in's thermo_style that the estimate follows, as LIGGGHTS
 # prints them: the highest bead and the kinetic energy per bead.
@@ -64,13 +68,21 @@ class LiftSchedule:
         tan = math.tan(math.radians(self.angle_deg))
         return min(column_height, (3 * self.tube_radius ** 2 * column_height * tan ** 2) ** (1 / 3))
 
+    def standing_rise(self, column_height) -> float:
+        """The tube's rise (m) at which a column of chains of that height is expected to give
+        way."""
+        diameter = 2 * self.tube_radius
+        diameters = max(STANDING_DIAMETERS_MIN, STANDING_DIAMETERS_AT_ZERO
+                        + STANDING_DIAMETERS_PER_ASPECT * column_height / diameter)
+        return diameters * diameter
+
     def lift_end(self, column_height) -> float:
         """The tube's expected rise at the end of the lift (m): 2 diameters above the cone, or
         for chains the height at which the column's foot gives way, if that is higher (at most
         2 diameters above the column)."""
         end = self.cone_height(column_height) + 2 * self.bead_diameter
         if self.chain_length > 1:
-            standing = min(STANDING_DIAMETERS * 2 * self.tube_radius,
+            standing = min(self.standing_rise(column_height),
                            column_height + 2 * self.bead_diameter)
             end = max(end, standing)
         return end
