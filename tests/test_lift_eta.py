@@ -109,14 +109,18 @@ def test_the_rest_takes_as_long_again_until_at_rest_within_its_bound():
 
 
 def test_the_schedule_comes_from_the_decks_variables():
-    schedule = lift_schedule({"dt": "8.1e-06", "settle_dt": "8.1e-06", "lift_speed": "0.005",
-                              "cylinder_radius": "0.008", "target_aspect_ratio": "4.0",
-                              "max_settle_time": "0.6", "max_rest_time": "1.5",
-                              "inputs": "/somewhere/inputs", "data_file": "chains.data"})
+    variables = {"dt": "8.1e-06", "settle_dt": "8.1e-06", "lift_speed": "0.005",
+                 "cylinder_radius": "0.008", "target_aspect_ratio": "4.0",
+                 "max_settle_time": "0.6", "max_rest_time": "1.5",
+                 "inputs": "/somewhere/inputs", "data_file": "chains.data"}
+    schedule = lift_schedule(variables)
     assert schedule.column_height == pytest.approx(0.064)
     assert schedule.max_settle_steps == math.ceil(0.6 / 8.1e-6)
     # inputs/heap_output.in: checks every 0.01 s, at rest below 6.6e-11 J per bead
     assert schedule.check_steps == math.ceil(0.01 / 8.1e-6) and schedule.rest_ke == 6.6e-11
+    # single beads are calibrated against the lab's 33 deg: their heap is expected at it
+    assert schedule.angle_deg == 33.0
+    assert lift_schedule(variables, chain_length=12).angle_deg == 35.0   # chains: no calibration
 
 
 def test_the_progress_line_gives_the_estimate_and_the_bound():

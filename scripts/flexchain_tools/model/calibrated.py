@@ -8,8 +8,8 @@ uses a group's mu when --mu is not given, and, on the default preset with neithe
 from dataclasses import dataclass
 from typing import Optional
 
-# mu where a group has no calibration yet (the chains: no size of the lab's cylinder has given
-# chains of 12 a cone yet, docs/validation.md)
+# mu where a group has no calibration yet (the chains: the lab's full 1.2 kg gives chains of 12
+# cones, but 3 seeds scatter by 6.3 deg, docs/validation.md)
 UNCALIBRATED_MU = 0.3
 
 

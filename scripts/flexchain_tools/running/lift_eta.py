@@ -9,7 +9,8 @@ The estimate follows what the deck does:
 - the lift ends once the tube's bottom, rising `lift_speed * dt` a step from 0, is 2 bead
   diameters above the highest bead (c_zmax). A column that collapses as the tube rises drains
   into a heap that the tube clears at that heap's height; until the tube has risen that far,
-  the end height is taken as that of a cone of the column's volume at `angle_deg`,
+  the end height is taken as that of a cone of the column's volume at `angle_deg` (the lab's
+  angle where the chain length's group is calibrated, so 33 deg for single beads; else 35 deg),
   h = (3 R^2 H tan^2(angle))^(1/3) (R the tube's radius, H the settled column's height), or
   the highest bead if that is lower. A column of chains stands in the tube until its exposed
   foot gives way: the whole column then falls into a heap below the tube's bottom, and the lift
@@ -29,10 +30,13 @@ from dataclasses import dataclass
 from typing import Optional
 
 from flexchain_tools.core.checkout import INPUTS
+from flexchain_tools.model.calibrated import calibrated_case
 from flexchain_tools.model.presets import bead_diameter
 from flexchain_tools.running.run_log import liggghts_thermo_name
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
+# The expected heap's angle where the group has no calibrated case (no lab angle to expect).
+UNCALIBRATED_ANGLE_DEG = 35.0
 SETTLE_PHASES = ("setup", "settle", "relax")
 # The tube's rise, in tube diameters, at which a column of chains gave way grows with the
 # column's aspect ratio: the columns of M = 12 in the 16 mm tube at mu = 0.3 ended their lift
@@ -60,7 +64,7 @@ class LiftSchedule:
     check_steps: int          # steps of one rest check
     max_rest_steps: int
     rest_ke: float            # J per bead, the rest threshold
-    angle_deg: float = 35.0   # the cone the column is expected to collapse into
+    angle_deg: float = UNCALIBRATED_ANGLE_DEG   # the cone the column is expected to form
     chain_length: int = 1     # M: a column of chains stands until its foot gives way
 
     def cone_height(self, column_height) -> float:
@@ -101,13 +105,15 @@ def lift_schedule(variables: dict, chain_length: int = 1) -> LiftSchedule:
               if re.fullmatch(r"[-+0-9.eE]+", str(value))}
     dt, settle_dt = number["dt"], number.get("settle_dt", number["dt"])
     radius = number["cylinder_radius"]
+    calibration = calibrated_case(chain_length)
     return LiftSchedule(
         dt=dt, lift_speed=number["lift_speed"], bead_diameter=bead_diameter(),
         tube_radius=radius, column_height=2 * radius * number["target_aspect_ratio"],
         max_settle_steps=math.ceil(number["max_settle_time"] / settle_dt),
         check_steps=math.ceil(number.get("check_time", deck_default("check_time")) / dt),
         max_rest_steps=math.ceil(number["max_rest_time"] / dt),
-        rest_ke=number.get("rest_ke", deck_default("rest_ke")), chain_length=chain_length)
+        rest_ke=number.get("rest_ke", deck_default("rest_ke")), chain_length=chain_length,
+        angle_deg=(calibration.target_angle_deg if calibration else UNCALIBRATED_ANGLE_DEG))
 
 
 class LiftEta:
