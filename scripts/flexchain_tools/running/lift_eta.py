@@ -35,9 +35,9 @@ from flexchain_tools.model.presets import bead_diameter
 from flexchain_tools.running.run_log import liggghts_thermo_name
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
+SETTLE_PHASES = ("setup", "settle", "relax")
 # The expected heap's angle where the group has no calibrated case (no lab angle to expect).
 UNCALIBRATED_ANGLE_DEG = 35.0
-SETTLE_PHASES = ("setup", "settle", "relax")
 # The tube's rise, in tube diameters, at which a column of chains gave way grows with the
 # column's aspect ratio: the columns of M = 12 in the 16 mm tube at mu = 0.3 ended their lift
 # 66 mm up (4.1 D) at H/D 10 (40 mm/s) and 20 (20 mm/s), 76-78 mm (4.8 D) at H/D 40 and 110 mm
