@@ -1,14 +1,23 @@
 """How close the lift's ETA estimate (running/lift_eta.py) came on recorded lifts: the log of each
-run folder is fed to it line by line, and at 10, 25, 50, 75 and 90% of the run's steps the
-estimated total (steps done + the estimate of those left) is compared with the steps the run took.
+run folder is fed to it line by line, and at 10, 25, 50, 75 and 90% of the run the estimated
+total is compared with what the run took.
+- In steps (the default): at those shares of the run's steps, the steps done + the estimate of
+  those left, over the steps the run took.
+- In time (--time): at those shares of the run's loop time (the sum of the log's `Loop time`
+  lines, so without LIGGGHTS's set-up between runs), the time so far + the ETA that the
+  progress line gives (the steps left at the mean time per step so far), over the run's loop
+  time. The log gives the time at the end of each LIGGGHTS run only (each lift chunk of a
+  periodic restart, each check of the settle and the rest), so the shares are met at the first
+  run's end past them.
 The folders must be complete runs (summary.json). A run made in one go has it all in log.liggghts;
 of a run resumed from its settled column, --log names the log of the resumed part (e.g.
 log.resume1.liggghts: the lift and the rest, counted from the lift's start).
 
-    .venv/bin/python benchmarks/eta_accuracy.py [--log NAME] <lift run folder> [...]
+    .venv/bin/python benchmarks/eta_accuracy.py [--time] [--log NAME] <lift run folder> [...]
 """
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -18,15 +27,22 @@ from flexchain_tools.measure.run_folder import RunFolder
 from flexchain_tools.running.lift_eta import LiftEta, lift_schedule
 
 FRACTIONS = (0.1, 0.25, 0.5, 0.75, 0.9)
+_LOOP_TIME = re.compile(r"^Loop time of (\S+) on \d+ procs for \d+ steps")
 
 
 def estimates(run_dir: Path, log_name: str = "log.liggghts") -> list:
-    """(steps done, estimated steps left) at every thermo line of the run's log."""
+    """(steps done, estimated steps left, loop time so far in s or None) at every thermo line of
+    the run's log, and with the time at the end of every LIGGGHTS run."""
     run = RunFolder.open(run_dir)
     eta = LiftEta(lift_schedule(run.variables, run.case["case"]["chain_length"]))
-    done, offset, last, out = 0, 0, None, []
+    done, offset, last, elapsed, out = 0, 0, None, 0.0, []
     for line in (run.path / log_name).read_text(errors="replace").splitlines():
         eta.feed(line)
+        loop = _LOOP_TIME.match(line)
+        if loop:
+            elapsed += float(loop.group(1))
+            out.append((done, eta.remaining(), elapsed))
+            continue
         fields = line.split()
         if eta.columns and len(fields) == len(eta.columns) and fields[0].isdigit():
             step = int(fields[0])
@@ -34,19 +50,42 @@ def estimates(run_dir: Path, log_name: str = "log.liggghts") -> list:
                 offset += last       # the experiment restarts the step count at 0
             last = step
             done = offset + step
-            out.append((done, eta.remaining()))
+            out.append((done, eta.remaining(), None))
     return out
 
 
-def accuracy(run_dir: Path, log_name: str = "log.liggghts") -> dict:
-    rows = estimates(run_dir, log_name)
+def shares_in_steps(rows) -> dict:
     total = rows[-1][0]
+    lines = [r for r in rows if r[2] is None]
+    shares = {}
+    for fraction in FRACTIONS:
+        done, left, _ = next(r for r in lines if r[0] >= fraction * total)
+        shares[fraction] = (done + left) / total
+    return shares
+
+
+def shares_in_time(rows) -> dict:
+    ends = [r for r in rows if r[2] is not None]
+    total = ends[-1][2]
+    shares = {}
+    for fraction in FRACTIONS:
+        done, left, elapsed = next(r for r in ends if r[2] >= fraction * total and r[0] > 0)
+        shares[fraction] = (elapsed + elapsed / done * left) / total
+    return shares
+
+
+def accuracy(run_dir: Path, log_name: str = "log.liggghts", in_time: bool = False) -> dict:
+    rows = estimates(run_dir, log_name)
     outputs = json.loads((run_dir / "summary.json").read_text())["outputs"]
     row = {"run": f"{run_dir.parent.name}/{run_dir.name}", "regime": outputs["regime"],
-           "flank_deg": outputs["flank_slope_deg"], "steps": total}
-    for fraction in FRACTIONS:
-        done, left = next(r for r in rows if r[0] >= fraction * total)
-        row[f"{fraction:.0%}"] = round(100 * ((done + left) / total - 1))
+           "flank_deg": outputs["flank_slope_deg"]}
+    if in_time:
+        row["loop_s"] = round(next(r[2] for r in reversed(rows) if r[2] is not None))
+    else:
+        row["steps"] = rows[-1][0]
+    shares = shares_in_time(rows) if in_time else shares_in_steps(rows)
+    for fraction, share in shares.items():
+        row[f"{fraction:.0%}"] = round(100 * (share - 1))
     return row
 
 
@@ -54,11 +93,15 @@ def main(argv) -> int:
     parser = argparse.ArgumentParser(description="How close the lift's ETA came on recorded lifts.")
     parser.add_argument("--log", default="log.liggghts",
                         help="the log in each folder to replay (default log.liggghts)")
+    parser.add_argument("--time", action="store_true",
+                        help="compare the progress line's time ETA with the run's loop time "
+                             "instead of the estimated steps with the steps")
     parser.add_argument("folders", nargs="+", type=Path, help="complete lift run folders")
     args = parser.parse_args(argv)
-    table = pd.DataFrame([accuracy(folder, args.log) for folder in args.folders])
-    print("estimated total steps over the steps the run took, minus 1, in %, at each share "
-          "of the run:")
+    table = pd.DataFrame([accuracy(folder, args.log, args.time) for folder in args.folders])
+    measure = "time (loop time so far + ETA)" if args.time else "total steps"
+    print(f"estimated {measure} over what the run took, minus 1, in %, at each share of the "
+          f"run's {'loop time' if args.time else 'steps'}:")
     print(table.to_string(index=False))
     return 0
 

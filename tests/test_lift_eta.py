@@ -148,6 +148,20 @@ def test_the_accuracy_benchmark_replays_a_real_lift(quick_run):
     assert len(row) == 4 + 5 and all(re.fullmatch(r"-?\d+", value) for value in row[4:])
 
 
+def test_the_accuracy_benchmark_replays_a_real_lift_in_time(quick_run):
+    """eta_accuracy.py --time: the run's loop time is the sum of its log's `Loop time` lines, and
+    there is a figure at each share of it."""
+    result = subprocess.run([sys.executable, str(REPO_ROOT / "benchmarks" / "eta_accuracy.py"),
+                             "--time", str(quick_run)], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    loops = [float(t) for t in re.findall(r"^Loop time of (\S+) on",
+                                          (quick_run / "log.liggghts").read_text(), re.MULTILINE)]
+    row = result.stdout.splitlines()[-1].split()
+    assert row[0].endswith(quick_run.name) and int(row[3]) == round(sum(loops))
+    assert len(row) == 4 + 5 and all(re.fullmatch(r"-?\d+", value) for value in row[4:])
+
+
 def test_the_estimate_follows_the_highest_bead_and_the_energy_of_a_real_log(quick_run):
     """The thermo columns are found by the names that LIGGGHTS prints: fed the quick lift's log,
     the estimate holds its last row's highest bead and kinetic energy per bead."""
