@@ -15,14 +15,16 @@ from flexchain_tools.studies import sweep
 
 
 class FakeHeaps:
-    """Call as run_heap(case, run_dir, nprocs, resume, allow_mixed). `response(case)` returns
-    the outputs' regime, angle and height ratio as a dict; every call is recorded in `calls`.
+    """Call as run_heap(case, run_dir, nprocs, resume, allow_mixed, processors). `response(case)`
+    returns the outputs' regime, angle and height ratio as a dict; every call is recorded in
+    `calls`, the processor grids of each heap it makes in `grids`.
     The summary records the code version of the run this code prepares for the case, as a
     real run would."""
 
     def __init__(self, response):
         self.response = response
         self.calls = []
+        self.grids = []          # the processors of each heap made
 
     def __call__(self, case, run_dir, nprocs=2, force=False, resume=False, allow_mixed=False,
                  processors=None):
@@ -30,6 +32,7 @@ class FakeHeaps:
         self.calls.append((case, run_dir, resume))
         if (run_dir / "summary.json").is_file():
             return json.loads((run_dir / "summary.json").read_text())
+        self.grids.append(processors)
         run_dir.mkdir(parents=True, exist_ok=True)
         values = self.response(case)
         pile = values["regime"] == PILE
@@ -71,7 +74,8 @@ class TimedHeaps(FakeHeaps):
         try:
             time.sleep(self.seconds(nprocs))
             with self.lock:
-                return super().__call__(case, run_dir, nprocs, force, resume, allow_mixed)
+                return super().__call__(case, run_dir, nprocs, force, resume, allow_mixed,
+                                        processors)
         finally:
             with self.lock:
                 self.running -= 1

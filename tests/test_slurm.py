@@ -338,6 +338,22 @@ def test_a_heap_runs_as_a_job_array_with_its_processor_grids(fake_tasks, tmp_pat
     assert "--slurm with --force would replace the run folder" in capsys.readouterr().err
 
 
+def test_a_studys_array_tasks_carry_its_processor_grids(fake_tasks, tmp_path, capsys):
+    from flexchain_tools.cli import main
+    out = tmp_path / "sweep"
+    command = ["sweep", "--protocol", "lift", "--preset", "quick", "--chain-length", "12",
+               "--replicas", "2", "--np", "1", "--processors", "1x1x1", "rest=1x1x1", "--slurm",
+               "--out", str(out)]
+    assert main(command) == 0
+    assert "submitted 2 heap(s) as SLURM job array" in capsys.readouterr().out
+    tasks = (out / "slurm" / "array-1.tasks").read_text().splitlines()
+    assert len(tasks) == 2
+    assert all("--processors 1x1x1 rest=1x1x1 --out" in line for line in tasks)
+    fake_tasks()
+    assert main(command) == 0                               # collects
+    assert (pd.read_csv(out / "results.csv")["regime"] == "pile").sum() == 2 + 1
+
+
 NO_CONTROLLER = """#!/bin/sh
 echo "{tool}: error: resolve_ctls_from_dns_srv: res_nsearch error: Unknown host" >&2
 echo "{tool}: error: fetch_config: DNS SRV lookup failed" >&2

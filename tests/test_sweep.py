@@ -155,6 +155,35 @@ def test_prepare_only_prepares_each_cases_first_replica_and_runs_nothing(tmp_pat
     assert "kept " in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("command", [
+    ["sweep", "--protocol", "lift"],
+    ["transition", "--aspect-ratio", "1", "2"],        # the transition is of lifts
+    ["calibrate", "--protocol", "lift", "--target-angle", "50"],
+])
+def test_every_heap_of_a_study_runs_on_its_processor_grids(command, tmp_path, fake):
+    """--processors of the studies reaches each heap as heap --processors would."""
+    out = tmp_path / command[0]
+    assert main([*command, "--preset", "quick", "--chain-length", "12",
+                 "--replicas", "2", "--np", "2", "--processors", "1x1x2", "rest=2x1x1",
+                 "--out", str(out)]) == 0
+    assert fake.grids and all(grids == {"": (1, 1, 2), "rest": (2, 1, 1)}
+                              for grids in fake.grids)
+
+
+def test_a_study_refuses_a_bad_grid_before_it_writes_anything(tmp_path, fake, capsys):
+    out = tmp_path / "bad"
+    assert sweep(out, "--chain-length", 12, "--np", 2, "--processors", "lift=4x1x1") == 2
+    assert "4x1x1 is 4 bricks, but the run has --np 2" in capsys.readouterr().err
+    assert not out.exists() and fake.calls == []
+
+
+def test_prepare_only_prints_each_cases_mpirun_line_with_the_grids(tmp_path, fake, capsys):
+    assert sweep(tmp_path / "prep", "--chain-length", 1, "--np", 2, "--processors", "1x1x2",
+                 "--prepare-only") == 0
+    assert "$(cat deck.vars) -var px 1 -var py 1 -var pz 2 -var zboundary s" \
+        in capsys.readouterr().out
+
+
 def test_beads_that_follow_the_chain_length_make_no_curve_of_their_own(tmp_path, fake):
     out = tmp_path / "by-M"
     assert main(["sweep", "--chain-length", "1", "12", "--replicas", "1", "--out", str(out)]) == 0

@@ -6,7 +6,8 @@ from flexchain_tools.core.atomic import write_text_atomic
 from flexchain_tools.studies.calibrate import MAX_EVALUATIONS, MU_RANGE, Estimate, calibrate, \
     plot_calibration, round_mu
 from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import add_sweep_options, grid_cases, study_layout, study_runner
+from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
+                                            study_processors, study_runner)
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.running.liggghts import REPO_ROOT
 from flexchain_tools.studies.study import record_command
@@ -82,20 +83,22 @@ def run(args, extra):
         raise UserError(f"--max-evaluations must be at least 2 (the range's ends), got "
                         f"{args.max_evaluations}")
     layout = study_layout(args)
-    grid_cases(args, mu=low)         # every bad option fails here, before any run
+    # every bad option fails here, before any run
+    processors = study_processors(args, grid_cases(args, mu=low))
     out = args.out or REPO_ROOT / "runs" / (
         f"calibrate-{args.preset}-M{'-'.join(map(str, args.chain_length))}"
         f"-a{'-'.join(f'{t:g}' for t in targets)}")
     out.mkdir(parents=True, exist_ok=True)
     record_command(out, args.argv)
-    runner = study_runner(args, layout, out)
+    runner = study_runner(args, layout, out, processors)
     # the bracket's two ends first, as one batch of heaps (one job array with --slurm)
     run_sweep(grid_cases(args, mu=round_mu(low)) + grid_cases(args, mu=round_mu(high)), out,
-              replicas=args.replicas, runner=runner)
+              replicas=args.replicas, runner=runner, allow_mixed=args.allow_mixed,
+              processors=processors)
 
     def evaluate(mu):
         results = run_sweep(grid_cases(args, mu=mu), out, replicas=args.replicas,
-                            runner=runner, allow_mixed=args.allow_mixed)
+                            runner=runner, allow_mixed=args.allow_mixed, processors=processors)
         write_results(results, out)
         failed = results[(results["row"] == "replica") & (results["regime"] == "failed")]
         if not failed.empty:

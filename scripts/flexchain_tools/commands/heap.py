@@ -179,18 +179,23 @@ def register(subparsers):
     parser.add_argument("--prepare-only", action="store_true",
                         help="only build the run folder (chains, meshes, deck.vars) and print "
                              "the mpirun line that runs it, e.g. for a batch script of your own")
-    parser.add_argument("--processors", nargs="+", metavar="[PHASE=]PXxPYxPZ",
-                        help="LIGGGHTS's processor grid, px x py x pz bricks, one per rank "
-                             "(default: LIGGGHTS chooses px x py x 1); for the lift also per "
-                             "phase, e.g. settle=1x1x16 lift=2x2x4 rest=4x4x1: a phase with a "
-                             "grid of its own starts again from the restart of the phase "
-                             "before on it (docs/cluster.md)")
+    add_processors_option(parser)
     parser.add_argument("--slurm", action="store_true",
                         help="run the heap (its --replicas) as a SLURM job array of "
                              "inputs/slurm/heap.sbatch on --np ranks each, in <out>/seed<S>, and "
                              "return; the same command again collects the result once the jobs "
                              "are done (docs/slurm.md)")
     parser.set_defaults(func=run)
+
+
+def add_processors_option(parser, each=""):
+    """--processors, of `heap` and (with `each`, saying that every heap takes it) the studies."""
+    parser.add_argument("--processors", nargs="+", metavar="[PHASE=]PXxPYxPZ",
+                        help=f"LIGGGHTS's processor grid{each}, px x py x pz bricks, one per "
+                             "rank (default: LIGGGHTS chooses px x py x 1); for the lift also "
+                             "per phase, e.g. settle=1x1x16 lift=2x2x4 rest=4x4x1: a phase "
+                             "with a grid of its own starts again from the restart of the "
+                             "phase before on it (docs/cluster.md)")
 
 
 def default_out(case, replicas=1) -> Path:

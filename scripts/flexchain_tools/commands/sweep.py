@@ -4,7 +4,8 @@ import itertools
 import sys
 from pathlib import Path
 
-from flexchain_tools.commands.heap import (GRID_OPTIONS, add_case_options, case_from_args,
+from flexchain_tools.commands.heap import (GRID_OPTIONS, add_case_options,
+                                           add_processors_option, case_from_args,
                                            check_replicas, print_how_to_run)
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.heap_case import case_name
@@ -12,6 +13,7 @@ from flexchain_tools.running.heap import create_run_folder
 from flexchain_tools.running.heap_runners import LocalRunner
 from flexchain_tools.running.layout import Layout, choose_layout
 from flexchain_tools.running.liggghts import REPO_ROOT
+from flexchain_tools.running.processors import parse_processors, processors_options
 from flexchain_tools.running.run_lock import RunLock
 from flexchain_tools.running.slurm_array import SlurmRunner, require_sbatch
 from flexchain_tools.studies.replicas import replica_dir
@@ -35,6 +37,7 @@ def add_sweep_options(parser, default_out, replicas=3, least=1, lists=GRID_OPTIO
                              "inputs/slurm/heap.sbatch (--np ranks each) and return; the same "
                              "command again collects the results once the tasks are done "
                              "(docs/slurm.md)")
+    add_processors_option(parser, each=" of every heap")
     parser.add_argument("--replicas", type=int, default=replicas, metavar="K",
                         help=f"chain seeds per case: replica k uses seed + k - 1 (default "
                              f"{replicas}{'' if least < 2 else '; at least 2'})")
@@ -58,11 +61,17 @@ def study_layout(args) -> Layout:
     return layout
 
 
-def study_runner(args, layout: Layout, out):
-    """The runner of the study's heaps: a SLURM job array, or `layout` on this machine (said
-    in one line)."""
+def study_processors(args, cases) -> dict:
+    """The processor grids of --processors for every heap of the study (parse_processors, on
+    the cases' protocol and the layout's ranks: call study_layout first)."""
+    return parse_processors(args.processors, cases[0].protocol, args.nprocs)
+
+
+def study_runner(args, layout: Layout, out, processors=None):
+    """The runner of the study's heaps: a SLURM job array (its tasks on the `processors`
+    grids), or `layout` on this machine (said in one line)."""
     if args.slurm:
-        return SlurmRunner(out, layout.nprocs)
+        return SlurmRunner(out, layout.nprocs, options=processors_options(processors or {}))
     print(f"flexchain: {layout.note}", file=sys.stderr)
     return LocalRunner(layout.jobs, layout.nprocs)
 
@@ -101,9 +110,10 @@ def register(subparsers):
     parser.set_defaults(func=run)
 
 
-def prepare_cases(cases, out: Path, nprocs: int):
+def prepare_cases(cases, out: Path, nprocs: int, processors=None):
     """The --prepare-only of a sweep: each case's first replica folder, as heap --prepare-only
-    makes it; a folder that exists is left as it is."""
+    makes it (its mpirun line on the `processors` grids); a folder that exists is left as it
+    is."""
     for case in cases:
         folder = replica_dir(case_dir(out, case), case.seed)
         if folder.exists():
@@ -111,20 +121,22 @@ def prepare_cases(cases, out: Path, nprocs: int):
             continue
         with RunLock(folder):
             create_run_folder(case, folder)
-        print_how_to_run(folder, case.protocol, nprocs)
+        print_how_to_run(folder, case.protocol, nprocs, processors)
 
 
 def run(args, extra):
     check_replicas(args.replicas)
     layout = study_layout(args)
     cases = grid_cases(args)
+    processors = study_processors(args, cases)
     if args.prepare_only:
-        prepare_cases(cases, args.out, layout.nprocs)
+        prepare_cases(cases, args.out, layout.nprocs, processors)
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
     results = run_sweep(cases, args.out, replicas=args.replicas,
-                        runner=study_runner(args, layout, args.out), allow_mixed=args.allow_mixed)
+                        runner=study_runner(args, layout, args.out, processors),
+                        allow_mixed=args.allow_mixed, processors=processors)
     write_results(results, args.out)
     shown = results[["chain_length", "mu", "n_beads", "aspect_ratio", "row", "seed", "regime",
                      "angle_of_repose_deg", "angle_sem_deg", "height_ratio"]]

@@ -2,7 +2,8 @@
 import argparse
 
 from flexchain_tools.commands.heap import check_replicas
-from flexchain_tools.commands.sweep import add_sweep_options, grid_cases, study_layout, study_runner
+from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
+                                            study_processors, study_runner)
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.studies.study import record_command
 from flexchain_tools.studies.sweep import run_sweep, write_results
@@ -42,11 +43,13 @@ def run(args, extra):
         raise UserError("--aspect-ratio needs at least 2 values to bracket a transition")
     layout = study_layout(args)
     cases = grid_cases(args)
+    processors = study_processors(args, cases)
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
     results = write_results(run_sweep(cases, args.out, replicas=args.replicas,
-                                      runner=study_runner(args, layout, args.out),
-                                      allow_mixed=args.allow_mixed), args.out)
+                                      runner=study_runner(args, layout, args.out, processors),
+                                      allow_mixed=args.allow_mixed, processors=processors),
+                            args.out)
     critical = write_transition(results, args.out)
     for m, entry in critical.items():
         print_transition(m, entry)

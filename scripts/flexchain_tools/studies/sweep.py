@@ -171,11 +171,12 @@ def refuse_other_versions(found: dict, out_dir):
 
 
 def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
-              allow_mixed=False) -> pd.DataFrame:
+              allow_mixed=False, processors=None) -> pd.DataFrame:
     """Run every replica of every case that is not complete yet, then collect the results.
     `runner` runs the heaps (heap_runners, slurm_array; default: one at a time on `nprocs`
-    ranks). Replicas of another code version are refused unless allow_mixed (other_versions);
-    then their rows get CODE_NOTE."""
+    ranks), on the `processors` grids (processors.parse_processors; None: LIGGGHTS's).
+    Replicas of another code version are refused unless allow_mixed (other_versions); then
+    their rows get CODE_NOTE."""
     out_dir = Path(out_dir)
     previous = (known_records(load_results(out_dir)) if (out_dir / "results.csv").is_file()
                 else {})
@@ -184,7 +185,8 @@ def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
         refuse_other_versions(found, out_dir)
     sets = [(case, case_dir(out_dir, case), replicas, previous.get(grid_key(grid_values(case))))
             for case in cases]
-    summaries = run_replica_sets(sets, runner or LocalRunner(1, nprocs), stream, allow_mixed)
+    summaries = run_replica_sets(sets, runner or LocalRunner(1, nprocs), stream, allow_mixed,
+                                 processors)
     rows = []
     for case, (_, folder, _, _), summary in zip(cases, sets, summaries):
         grid = grid_values(case)
