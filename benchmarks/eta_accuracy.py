@@ -30,18 +30,19 @@ FRACTIONS = (0.1, 0.25, 0.5, 0.75, 0.9)
 _LOOP_TIME = re.compile(r"^Loop time of (\S+) on \d+ procs for \d+ steps")
 
 
-def estimates(run_dir: Path, log_name: str = "log.liggghts") -> list:
-    """(steps done, estimated steps left, loop time so far in s or None) at every thermo line of
-    the run's log, and with the time at the end of every LIGGGHTS run."""
+def estimates(run_dir: Path, log_name: str = "log.liggghts") -> tuple:
+    """What the estimate said while the run's log was written: (steps done, estimated steps
+    left) at every thermo line, and (steps done, estimated steps left, loop time so far in s)
+    at the end of every LIGGGHTS run."""
     run = RunFolder.open(run_dir)
     eta = LiftEta(lift_schedule(run.variables, run.case["case"]["chain_length"]))
-    done, offset, last, elapsed, out = 0, 0, None, 0.0, []
+    done, offset, last, elapsed, lines, run_ends = 0, 0, None, 0.0, [], []
     for line in (run.path / log_name).read_text(errors="replace").splitlines():
         eta.feed(line)
         loop = _LOOP_TIME.match(line)
         if loop:
             elapsed += float(loop.group(1))
-            out.append((done, eta.remaining(), elapsed))
+            run_ends.append((done, eta.remaining(), elapsed))
             continue
         fields = line.split()
         if eta.columns and len(fields) == len(eta.columns) and fields[0].isdigit():
@@ -50,40 +51,39 @@ def estimates(run_dir: Path, log_name: str = "log.liggghts") -> list:
                 offset += last       # the experiment restarts the step count at 0
             last = step
             done = offset + step
-            out.append((done, eta.remaining(), None))
-    return out
+            lines.append((done, eta.remaining()))
+    return lines, run_ends
 
 
-def shares_in_steps(rows) -> dict:
-    total = rows[-1][0]
-    lines = [r for r in rows if r[2] is None]
+def shares_in_steps(lines) -> dict:
+    total = lines[-1][0]
     shares = {}
     for fraction in FRACTIONS:
-        done, left, _ = next(r for r in lines if r[0] >= fraction * total)
+        done, left = next(r for r in lines if r[0] >= fraction * total)
         shares[fraction] = (done + left) / total
     return shares
 
 
-def shares_in_time(rows) -> dict:
-    ends = [r for r in rows if r[2] is not None]
-    total = ends[-1][2]
+def shares_in_time(run_ends) -> dict:
+    total = run_ends[-1][2]
     shares = {}
     for fraction in FRACTIONS:
-        done, left, elapsed = next(r for r in ends if r[2] >= fraction * total and r[0] > 0)
+        done, left, elapsed = next(r for r in run_ends if r[2] >= fraction * total and r[0] > 0)
         shares[fraction] = (elapsed + elapsed / done * left) / total
     return shares
 
 
 def accuracy(run_dir: Path, log_name: str = "log.liggghts", in_time: bool = False) -> dict:
-    rows = estimates(run_dir, log_name)
+    lines, run_ends = estimates(run_dir, log_name)
     outputs = json.loads((run_dir / "summary.json").read_text())["outputs"]
     row = {"run": f"{run_dir.parent.name}/{run_dir.name}", "regime": outputs["regime"],
            "flank_deg": outputs["flank_slope_deg"]}
     if in_time:
-        row["loop_s"] = round(next(r[2] for r in reversed(rows) if r[2] is not None))
+        row["loop_s"] = round(run_ends[-1][2])
+        shares = shares_in_time(run_ends)
     else:
-        row["steps"] = rows[-1][0]
-    shares = shares_in_time(rows) if in_time else shares_in_steps(rows)
+        row["steps"] = lines[-1][0]
+        shares = shares_in_steps(lines)
     for fraction, share in shares.items():
         row[f"{fraction:.0%}"] = round(100 * (share - 1))
     return row
