@@ -4,11 +4,13 @@ import json
 import math
 import re
 import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from conftest import flexchain
+from flexchain_tools.core.checkout import REPO_ROOT
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.data_file import read_data_snapshot
 from flexchain_tools.measure.dump import read_snapshot
@@ -316,6 +318,16 @@ def test_the_pour_lands_on_its_rough_base_and_is_measured_about_its_centre(liggg
     # the heap is measured about the funnel's axis, from the top of the base's layer of beads
     assert np.hypot(*outputs["centre_m"]) < 0.1 * base and outputs["base_z_m"] == 0.002
     assert outputs["height_m"] > 3 * 0.002
+    # the progress line gives its bound while the beads flow, then an estimate
+    # (running/rest_eta.py), and the accuracy benchmark replays the pour's log
+    progress = [line for line in result.stderr.splitlines() if line.startswith("flexchain heap:")]
+    assert "ETA <= " in progress[0] and "ETA about " in progress[-1]
+    replay = subprocess.run([sys.executable, str(REPO_ROOT / "benchmarks" / "eta_accuracy.py"),
+                             str(out)], capture_output=True, text=True, timeout=120)
+    assert replay.returncode == 0, replay.stderr
+    row = replay.stdout.splitlines()[-1].split()
+    assert int(row[3]) == summary["timings"]["steps"]
+    assert all(re.fullmatch(r"-|-?\d+", value) for value in row[4:]) and row[-1] != "-"
 
 
 def test_the_lab_full_preset_restarts_ten_times_between_dumps(tmp_path):

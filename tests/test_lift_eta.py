@@ -1,5 +1,5 @@
 """The lift's ETA estimate (running/lift_eta.py): each phase's rule from synthetic screen lines,
-with the steps worked out here from the schedule."""
+with the steps worked out here from the schedule (the decay to rest: tests/test_rest_eta.py)."""
 import io
 import json
 import math
@@ -97,7 +97,7 @@ def test_a_column_of_chains_is_expected_to_stand_until_the_tube_is_4_1_diameters
     assert beads.remaining() == pytest.approx((cone(0.32) + 0.004) / PER_STEP + 1000)
 
 
-def test_the_rest_takes_as_long_again_until_at_rest_within_its_bound():
+def test_the_rest_takes_as_long_again_while_its_energy_does_not_fall_within_its_bound():
     eta = fed("flexchain: lift by 0.068 m in 680000 steps", HEADER, thermo(300000, 1e-6, 0.02),
               "flexchain: rest at most 150 checks of 1000 steps")
     eta.feed(thermo(330000, 1e-6, 0.02))
@@ -106,6 +106,16 @@ def test_the_rest_takes_as_long_again_until_at_rest_within_its_bound():
     assert eta.remaining() == 50000               # the bound: 150,000 steps of rest
     eta.feed(thermo(401000, 1e-11, 0.02))
     assert eta.remaining() == 1000
+
+
+def test_a_falling_energy_in_the_rest_is_extrapolated_from_the_rests_own_peak():
+    eta = fed("flexchain: lift by 0.068 m in 680000 steps", HEADER, thermo(300000, 1e-3, 0.02),
+              "flexchain: rest at most 150 checks of 1000 steps")
+    # from 1e-6 J at the rest's start, e-fold every 5,000 steps (the lift's 1e-3 is forgotten)
+    for step in range(300000, 320001, 500):
+        eta.feed(thermo(step, 1e-6 * math.exp(-(step - 300000) / 5000), 0.02))
+    at_threshold = 300000 + 5000 * math.log(1e-6 / SCHEDULE.rest_ke)
+    assert eta.remaining() == pytest.approx(at_threshold - 320000 + 1000)
 
 
 def test_the_schedule_comes_from_the_decks_variables():

@@ -13,6 +13,7 @@ from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.model.heap_case import HeapCase
 from flexchain_tools.running.liggghts import liggghts_command
 from flexchain_tools.running.lift_eta import LiftEta, lift_schedule
+from flexchain_tools.running.rest_eta import FunnelEta, pour_eta
 from flexchain_tools.running.run_log import failure
 
 RESTART_CHECK_TIMEOUT = 120.0   # s for serial LIGGGHTS to read a restart (it takes about 1 s)
@@ -25,9 +26,9 @@ class Progress:
     """Reads LIGGGHTS's screen output and prints the share of steps done and an ETA.
 
     Phases end as soon as the material is at rest, so the deck's step limit is the largest
-    possible number of steps and the ETA from it an upper bound. With `estimate` (a LiftEta,
-    fed the same lines) the line also gives the estimated time left and the share done of the
-    estimated total."""
+    possible number of steps and the ETA from it an upper bound. With `estimate` (steps_estimate,
+    fed the same lines) the line also gives the estimated time left and the share done
+    of the estimated total."""
 
     def __init__(self, max_steps, stream=sys.stderr, every=5.0, label="", estimate=None):
         self.max_steps = max(1, int(max_steps))
@@ -112,18 +113,31 @@ def resume_points(run_dir: Path, protocol: str) -> list:
     return points
 
 
+def steps_estimate(protocol: str, variables: dict, chain_length: int, max_steps: int,
+                   geometry: Optional[dict] = None):
+    """The estimate of the steps a run has left, for its progress line: the lift's phases
+    (LiftEta), or the pour's and the funnel's one phase until rest (rest_eta.PourEta and
+    FunnelEta; the pour's needs its prepared geometry's funnel_bottom)."""
+    if protocol == "lift":
+        return LiftEta(lift_schedule(variables, chain_length))
+    if protocol == "funnel":
+        return FunnelEta(variables, max_steps)
+    return pour_eta(variables, max_steps, geometry["funnel_bottom"])
+
+
 def deck_of(case: HeapCase) -> Path:
     """The deck that forms the case's heap: inputs/in.heap_<protocol>."""
     return INPUTS / f"in.heap_{case.protocol}"
 
 
 def run_deck(case: HeapCase, run_dir: Path, variables: dict, nprocs: int, log_name: str,
-             max_steps: int):
-    """Run the case's deck once; returns (True, screen output) or (False, the error line)."""
+             max_steps: int, geometry: Optional[dict] = None):
+    """Run the case's deck once; returns (True, screen output) or (False, the error line).
+    `geometry` is the prepared one (case.json), for the progress line's estimate."""
     command = liggghts_command(deck_of(case), nprocs, variables, log_file=log_name)
-    estimate = (LiftEta(lift_schedule(variables, case.chain_length)) if case.protocol == "lift"
-                else None)
-    progress = Progress(max_steps, label=RUN_LABEL.get(), estimate=estimate)
+    progress = Progress(max_steps, label=RUN_LABEL.get(),
+                        estimate=steps_estimate(case.protocol, variables, case.chain_length,
+                                                max_steps, geometry))
     output = []
     with subprocess.Popen(command, cwd=run_dir, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           stdin=subprocess.DEVNULL, encoding="utf-8", errors="replace",

@@ -222,7 +222,7 @@ def _run_heap(case: HeapCase, out_dir: Path, nprocs, force, resume, allow_mixed,
     t0 = time.monotonic()
     grids = deck_variables(processors, case.protocol)
     ok, result = run_deck(case, out_dir, {**prepared["variables"], **grids, **start},
-                          nprocs, log_name, prepared["max_steps"])
+                          nprocs, log_name, prepared["max_steps"], prepared.get("geometry"))
     timings["liggghts_s"] = round(time.monotonic() - t0, 2)
     if not ok:
         raise UserError(f"LIGGGHTS stopped: {result} (see {out_dir / log_name})")

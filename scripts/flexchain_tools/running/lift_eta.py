@@ -3,9 +3,8 @@
 A lift's phases end when the material is at rest or clear of the tube, so their lengths are not
 known in advance; the deck's step limit is a bound that a collapsing column stays far below.
 The estimate follows what the deck does:
-- the settle runs until the fill is at rest, at most `max_settle_steps`: it is expected to take
-  as many steps again as it has run (at least one check, at most its bound), and the short relax
-  after it none;
+- the settle runs until the fill is at rest, at most `max_settle_steps` (running/rest_eta.py),
+  and the short relax after it is counted as nothing;
 - the lift ends once the tube's bottom, rising `lift_speed * dt` a step from 0, is 2 bead
   diameters above the highest bead (c_zmax). A column that collapses as the tube rises drains
   into a heap that the tube clears at that heap's height; until the tube has risen that far,
@@ -18,10 +17,9 @@ The estimate follows what the deck does:
   column's height plus the 2 diameters), unless the cone's end is higher. Once the
   tube is above that end, the highest bead of each thermo line is the end height: a column
   that still stands, or fell over high, is followed as it is.
-- the rest runs until the kinetic energy per bead is below the threshold at two checks of
-  `check_steps`: one more check if it is below the threshold already, else as many steps again
-  as the rest has run so far (a heap that has taken long to settle is expected to take as long
-  again), within the rest's bound.
+- the rest, like the settle, runs until the kinetic energy per bead is below the threshold at
+  two checks of `check_steps`: running/rest_eta.py extrapolates the energy's decay, within the
+  rest's bound. Until the rest starts it is counted as one check.
 docs/heaps.md ("Progress") gives how close it came on recorded lifts.
 """
 import math
@@ -29,10 +27,9 @@ import re
 from dataclasses import dataclass
 from typing import Optional
 
-from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.model.calibrated import calibrated_case
 from flexchain_tools.model.presets import bead_diameter
-from flexchain_tools.running.run_log import liggghts_thermo_name
+from flexchain_tools.running.rest_eta import RestEstimate, ThermoLines, rest_check
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
 SETTLE_PHASES = ("setup", "settle", "relax")
@@ -47,10 +44,6 @@ STANDING_DIAMETERS_MIN = 4.1
 STANDING_DIAMETERS_AT_ZERO = 3.24
 STANDING_DIAMETERS_PER_ASPECT = 0.039
 _SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
-# The columns of inputs/heap_output.in's thermo_style that the estimate follows, as LIGGGHTS
-# prints them: the highest bead and the kinetic energy per bead.
-ZMAX = liggghts_thermo_name("c_zmax")
-KE_PER_BEAD = liggghts_thermo_name("v_ke_per_bead")
 
 
 @dataclass(frozen=True)
@@ -92,12 +85,6 @@ class LiftSchedule:
         return end
 
 
-def deck_default(name, deck=INPUTS / "heap_output.in") -> float:
-    """The default of `variable <name> index <value>` in a deck file."""
-    found = re.search(rf"^variable\s+{name}\s+index\s+(\S+)", deck.read_text(), re.MULTILINE)
-    return float(found.group(1))
-
-
 def lift_schedule(variables: dict, chain_length: int = 1) -> LiftSchedule:
     """The schedule of a lift run of chains of `chain_length` from its deck variables
     (deck.vars)."""
@@ -106,13 +93,13 @@ def lift_schedule(variables: dict, chain_length: int = 1) -> LiftSchedule:
     dt, settle_dt = number["dt"], number.get("settle_dt", number["dt"])
     radius = number["cylinder_radius"]
     calibration = calibrated_case(chain_length)
+    check_steps, rest_ke = rest_check(variables)
     return LiftSchedule(
         dt=dt, lift_speed=number["lift_speed"], bead_diameter=bead_diameter(),
         tube_radius=radius, column_height=2 * radius * number["target_aspect_ratio"],
         max_settle_steps=math.ceil(number["max_settle_time"] / settle_dt),
-        check_steps=math.ceil(number.get("check_time", deck_default("check_time")) / dt),
-        max_rest_steps=math.ceil(number["max_rest_time"] / dt),
-        rest_ke=number.get("rest_ke", deck_default("rest_ke")), chain_length=chain_length,
+        check_steps=check_steps, max_rest_steps=math.ceil(number["max_rest_time"] / dt),
+        rest_ke=rest_ke, chain_length=chain_length,
         angle_deg=(calibration.target_angle_deg if calibration else UNCALIBRATED_ANGLE_DEG))
 
 
@@ -123,11 +110,18 @@ class LiftEta:
         self.schedule = schedule
         self.phase = "setup"
         self.column_height = schedule.column_height
-        self.columns = None          # the thermo header's names
+        self.thermo = ThermoLines()
         self.step = 0                # of the phase's step count (the experiment's from 0)
-        self.zmax = None
-        self.ke = None
         self.rest_start = None
+        self.until_rest = RestEstimate(schedule.rest_ke, schedule.check_steps)
+
+    @property
+    def zmax(self):
+        return self.thermo.zmax
+
+    @property
+    def ke(self):
+        return self.thermo.ke
 
     def feed(self, line):
         settled = _SETTLED.match(line)
@@ -138,17 +132,14 @@ class LiftEta:
         if mark:
             if mark.group(1) in ("settle", "relax", "lift", "rest"):
                 self.phase = mark.group(1)
+                self.until_rest.clear()
                 if self.phase == "rest":
                     self.rest_start = self.step
             return
-        fields = line.split()
-        if fields[:1] == ["Step"]:
-            self.columns = fields
-        elif self.columns and len(fields) == len(self.columns) and fields[0].isdigit():
-            row = dict(zip(self.columns, fields))
-            self.step = int(row["Step"])
-            self.zmax = float(row[ZMAX]) if ZMAX in row else self.zmax
-            self.ke = float(row[KE_PER_BEAD]) if KE_PER_BEAD in row else self.ke
+        if self.thermo.feed(line):
+            self.step = self.thermo.step
+            if self.thermo.ke is not None:
+                self.until_rest.add(self.step, self.thermo.ke)
 
     def _lift_steps_left(self, lifted) -> float:
         s = self.schedule
@@ -157,26 +148,20 @@ class LiftEta:
             end = self.zmax + 2 * s.bead_diameter
         return max(0.0, end - lifted) / (s.lift_speed * s.dt)
 
-    def _until_rest(self, done, bound) -> float:
-        """Steps left of a phase that has run `done` steps and ends at rest, at most `bound`."""
-        s = self.schedule
-        if self.ke is not None and self.ke < s.rest_ke:
-            left = s.check_steps
-        else:
-            left = max(s.check_steps, done)
-        return min(left, max(0, bound - done))
-
     def _rest_steps_left(self) -> float:
         if self.phase != "rest":
             return self.schedule.check_steps
-        return self._until_rest(self.step - self.rest_start, self.schedule.max_rest_steps)
+        return self.until_rest.steps_left_or_as_long_again(self.step - self.rest_start,
+                                                           self.schedule.max_rest_steps)
 
     def remaining(self) -> Optional[float]:
         """Steps left to the end of the run (of the phases' own step counts)."""
         s = self.schedule
         if self.phase in SETTLE_PHASES:
-            settle_left = (self._until_rest(self.step, s.max_settle_steps)
-                           if self.phase == "settle" else 0)
+            settle_left = 0
+            if self.phase == "settle":
+                settle_left = self.until_rest.steps_left_or_as_long_again(self.step,
+                                                                          s.max_settle_steps)
             return settle_left + self._lift_steps_left(0.0) + self._rest_steps_left()
         if self.phase == "lift":
             lifted = self.step * s.lift_speed * s.dt
