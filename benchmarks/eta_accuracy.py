@@ -28,7 +28,6 @@ import pandas as pd
 
 from flexchain_tools.measure.run_folder import RunFolder
 from flexchain_tools.running.deck_runner import steps_estimate
-from flexchain_tools.running.rest_eta import ThermoLines
 
 FRACTIONS = (0.1, 0.25, 0.5, 0.75, 0.9)
 _LOOP_TIME = re.compile(r"^Loop time of (\S+) on \d+ procs for \d+ steps")
@@ -43,17 +42,17 @@ def estimates(run_dir: Path, log_name: str = "log.liggghts") -> tuple:
     prepared = run.case["prepared"]
     eta = steps_estimate(case["protocol"], run.variables, case["chain_length"],
                          prepared["max_steps"], prepared.get("geometry"))
-    thermo = ThermoLines()
     done, offset, last, elapsed, lines, run_ends = 0, 0, None, 0.0, [], []
     for line in (run.path / log_name).read_text(errors="replace").splitlines():
+        row = eta.thermo.row
         eta.feed(line)
         loop = _LOOP_TIME.match(line)
         if loop:
             elapsed += float(loop.group(1))
             run_ends.append((done, eta.remaining(), elapsed))
             continue
-        if thermo.feed(line):
-            step = thermo.step
+        if eta.thermo.row is not row:       # the line was a thermo row (a new dict each)
+            step = eta.thermo.step
             if last is not None and step < last:
                 offset += last       # the experiment restarts the step count at 0
             last = step

@@ -111,9 +111,13 @@ class LiftEta:
         self.phase = "setup"
         self.column_height = schedule.column_height
         self.thermo = ThermoLines()
-        self.step = 0                # of the phase's step count (the experiment's from 0)
         self.rest_start = None
         self.until_rest = RestEstimate(schedule.rest_ke, schedule.check_steps)
+
+    @property
+    def step(self) -> int:
+        """Of the phase's step count (the experiment's from 0), the last thermo row's."""
+        return self.thermo.step or 0
 
     @property
     def zmax(self):
@@ -136,10 +140,8 @@ class LiftEta:
                 if self.phase == "rest":
                     self.rest_start = self.step
             return
-        if self.thermo.feed(line):
-            self.step = self.thermo.step
-            if self.thermo.ke is not None:
-                self.until_rest.add(self.step, self.thermo.ke)
+        if self.thermo.feed(line) and self.thermo.ke is not None:
+            self.until_rest.add(self.step, self.thermo.ke)
 
     def _lift_steps_left(self, lifted) -> float:
         s = self.schedule

@@ -49,7 +49,7 @@ class ThermoLines:
 
     def __init__(self):
         self.columns = None          # the last thermo header's names
-        self.row = None              # the last row, {column: text}
+        self.row = None              # the last row, {column: text}: a new dict for each row
         self.step = None
         self.zmax = None
         self.ke = None
@@ -135,18 +135,25 @@ class PourEta:
     def __init__(self, variables: dict, max_steps: int, flowing):
         self.max_steps = max_steps
         self.flowing = flowing
-        self.flow_over = False
+        self.flow_end = None         # the step of the first row without flow
         self.thermo = ThermoLines()
         check_steps, rest_ke = rest_check(variables)
         self.until_rest = RestEstimate(rest_ke, check_steps)
 
+    @property
+    def flow_over(self) -> bool:
+        return self.flow_end is not None
+
     def feed(self, line):
-        if not self.thermo.feed(line) or self.thermo.ke is None:
-            return
+        if self.thermo.feed(line) and self.thermo.ke is not None:
+            self.add_row()
+
+    def add_row(self):
+        """Takes in the thermo row just read."""
         if not self.flow_over:
             if self.flowing(self.thermo.row):
                 return
-            self.flow_over = True
+            self.flow_end = self.thermo.step
         self.until_rest.add(self.thermo.step, self.thermo.ke)
 
     def remaining(self) -> Optional[float]:
@@ -179,16 +186,12 @@ class FunnelEta(PourEta):
         super().__init__(variables, max_steps, lambda row: float(row[IN_FUNNEL]) > 0)
         self.rest_steps = math.ceil(FUNNEL_REST_TIME / float(variables["dt"]))
         self.counts = deque()        # (step, beads above the tip) over the last check
-        self.empty_step = None
 
-    def feed(self, line):
-        super().feed(line)
-        if self.thermo.row is None or IN_FUNNEL not in self.thermo.row:
+    def add_row(self):
+        super().add_row()
+        if self.flow_over:
             return
         step = self.thermo.step
-        if self.flow_over:
-            self.empty_step = step if self.empty_step is None else self.empty_step
-            return
         self.counts.append((step, float(self.thermo.row[IN_FUNNEL])))
         # the lines of the last check, and the one before them
         while len(self.counts) > 1 and self.counts[1][0] <= step - self.until_rest.check_steps:
@@ -197,7 +200,7 @@ class FunnelEta(PourEta):
     def remaining(self) -> Optional[float]:
         bound = max(0, self.max_steps - (self.thermo.step or 0))
         if self.flow_over:
-            expected = self.empty_step + self.rest_steps - self.thermo.step
+            expected = self.flow_end + self.rest_steps - self.thermo.step
             return min(expected, bound) if expected > 0 else super().remaining()
         if not self.counts:
             return None
