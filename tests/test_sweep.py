@@ -111,6 +111,63 @@ def test_a_sweep_with_fewer_cases_keeps_the_others_in_results_csv(tmp_path, fake
     assert aggregates.loc[1, "n_replicas"] == 1 and aggregates.loc[12, "n_replicas"] == 2
 
 
+class Stopped(Exception):
+    """A study stopped from outside (a killed job) in the middle of a heap."""
+
+
+def test_a_stopped_sweep_keeps_the_rows_of_its_complete_cases(tmp_path, fake, monkeypatch,
+                                                              capsys):
+    """results.csv is written again each time a case's last replica ends: a sweep stopped in
+    its second case leaves the first case's rows, and no row of the case it was in."""
+    def stopped_in_second_case(case, run_dir, **options):
+        if case.chain_length == 12 and case.seed == 2:
+            raise Stopped
+        return fake(case, run_dir, **options)
+
+    out = tmp_path / "stopped"
+    monkeypatch.setattr(replicas, "run_heap", stopped_in_second_case)
+    with pytest.raises(Stopped):
+        sweep(out, "--chain-length", 1, 12, 24, "--replicas", 2)
+    assert "1 of 3 cases complete" in capsys.readouterr().err
+    written = pd.read_csv(out / "results.csv")
+    assert written["chain_length"].unique().tolist() == [1]
+    assert written.groupby("row").size().to_dict() == {"aggregate": 1, "replica": 2}
+    assert (out / "repose_vs_M.png").is_file()
+    assert (case_dir(out, fake.calls[2][0]) / "seed1" / "summary.json").is_file()  # M = 12
+
+    monkeypatch.setattr(replicas, "run_heap", fake)
+    assert sweep(out, "--chain-length", 1, 12, 24, "--replicas", 2) == 0
+    assert sweep(tmp_path / "whole", "--chain-length", 1, 12, 24, "--replicas", 2) == 0
+    continued, whole = (pd.read_csv(folder / "results.csv").drop(columns="run_dir")
+                        for folder in (out, tmp_path / "whole"))
+    pd.testing.assert_frame_equal(continued, whole)
+
+
+def test_a_sweep_on_two_jobs_writes_a_case_once_its_last_replica_ends(tmp_path, fake,
+                                                                      monkeypatch, capsys):
+    """With heaps of several cases at once, each write holds the cases whose replicas have all
+    ended, whichever job ended them, and the writes do not overlap."""
+    seen = []
+
+    def heap_that_looks(case, run_dir, **options):
+        written = out / "results.csv"
+        seen.append((case.chain_length, set(pd.read_csv(written)["chain_length"])
+                     if written.is_file() else set()))
+        return fake(case, run_dir, **options)
+
+    out = tmp_path / "jobs"
+    monkeypatch.setattr(replicas, "run_heap", heap_that_looks)
+    assert sweep(out, "--chain-length", 1, 12, 24, "--replicas", 2, "--jobs", 2, "--np", 1) == 0
+    assert len(seen) == 6
+    for m, cases in seen:
+        assert m not in cases                   # a case is not written before its heaps end
+    assert re.findall(r"(\d) of 3 cases complete", capsys.readouterr().err) == ["1", "2", "3"]
+    monkeypatch.setattr(replicas, "run_heap", fake)
+    assert sweep(tmp_path / "one", "--chain-length", 1, 12, 24, "--replicas", 2) == 0
+    pd.testing.assert_frame_equal(*(pd.read_csv(folder / "results.csv").drop(columns="run_dir")
+                                    for folder in (out, tmp_path / "one")))
+
+
 def test_a_lift_at_a_tube_diameter_reports_its_lift_to_collapse_time_ratio(tmp_path, fake):
     out = tmp_path / "ratio"
     assert main(["sweep", "--protocol", "lift", "--tube-diameter", "16", "--aspect-ratio", "4",

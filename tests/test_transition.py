@@ -57,6 +57,29 @@ def test_the_transition_command_writes_its_table_plot_and_critical_values(tmp_pa
     assert (out / "command.txt").is_file() and (out / "results.csv").is_file()
 
 
+def test_a_stopped_transition_keeps_the_map_of_its_complete_cases(tmp_path, monkeypatch):
+    """transition.csv and .json are written again with results.csv as each case completes: a
+    transition stopped in its third aspect ratio leaves the map of the first two."""
+    heaps = FakeHeaps(response)
+
+    def stopped_at_three(case, run_dir, **options):
+        if case.aspect_ratio == 3:
+            raise KeyboardInterrupt
+        return heaps(case, run_dir, **options)
+
+    monkeypatch.setattr(replicas, "run_heap", stopped_at_three)
+    out = tmp_path / "transition"
+    with pytest.raises(KeyboardInterrupt):
+        main(["transition", "--preset", "quick", "--chain-length", "12",
+              "--aspect-ratio", "1", "2", "3", "4", "--replicas", "2", "--out", str(out)])
+    assert sorted(set(pd.read_csv(out / "transition.csv")["aspect_ratio"])) == [1, 2]
+    critical = json.loads((out / "transition.json").read_text())
+    # M = 12: cone fractions 0 and 0.5 at H/D reached 1.1 and 2.2, as in the whole map
+    assert [p["reached"] for p in critical["12"]["points"]] == pytest.approx([1.1, 2.2])
+    assert [p["cones"] for p in critical["12"]["points"]] == [0.0, 0.5]
+    assert critical["12"]["bracket"] == pytest.approx([1.1, 2.2])
+
+
 def logistic_midpoint_by_grid(reached, counts) -> float:
     """The H/D where p = 1/2 of the logistic curve in ln(H/D) of greatest likelihood for
     (cones, replicas) at each H/D, by a search over a grid of centres and widths."""

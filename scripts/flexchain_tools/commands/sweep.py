@@ -124,6 +124,20 @@ def prepare_cases(cases, out: Path, nprocs: int, processors=None):
         print_how_to_run(folder, case.protocol, nprocs, processors)
 
 
+def write_as_cases_complete(out: Path, cases, also=None):
+    """The on_cases_complete of a study command (sweep.run_sweep): results.csv and its plots,
+    and then also(results), written again with the cases complete so far, so that the rows of
+    a long study can be committed as its cases complete; the cases still running are absent."""
+    def write(table):
+        results = write_results(table, out)
+        if also:
+            also(results)
+        done = int((table["row"] == "aggregate").sum())
+        print(f"flexchain: {done} of {len(cases)} cases complete, in {out / 'results.csv'}",
+              file=sys.stderr, flush=True)
+    return write
+
+
 def run(args, extra):
     check_replicas(args.replicas)
     layout = study_layout(args)
@@ -136,7 +150,8 @@ def run(args, extra):
     record_command(args.out, args.argv)
     results = run_sweep(cases, args.out, replicas=args.replicas,
                         runner=study_runner(args, layout, args.out, processors),
-                        allow_mixed=args.allow_mixed, processors=processors)
+                        allow_mixed=args.allow_mixed, processors=processors,
+                        on_cases_complete=write_as_cases_complete(args.out, cases))
     write_results(results, args.out)
     shown = results[["chain_length", "mu", "n_beads", "aspect_ratio", "row", "seed", "regime",
                      "angle_of_repose_deg", "angle_sem_deg", "height_ratio"]]

@@ -3,7 +3,8 @@ import argparse
 
 from flexchain_tools.commands.heap import check_replicas
 from flexchain_tools.commands.sweep import (add_sweep_options, grid_cases, study_layout,
-                                            study_processors, study_runner)
+                                            study_processors, study_runner,
+                                            write_as_cases_complete)
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.studies.study import record_command
 from flexchain_tools.studies.sweep import run_sweep, write_results
@@ -46,9 +47,12 @@ def run(args, extra):
     processors = study_processors(args, cases)
     args.out.mkdir(parents=True, exist_ok=True)
     record_command(args.out, args.argv)
+    as_cases_complete = write_as_cases_complete(
+        args.out, cases, also=lambda so_far: write_transition(so_far, args.out))
     results = write_results(run_sweep(cases, args.out, replicas=args.replicas,
                                       runner=study_runner(args, layout, args.out, processors),
-                                      allow_mixed=args.allow_mixed, processors=processors),
+                                      allow_mixed=args.allow_mixed, processors=processors,
+                                      on_cases_complete=as_cases_complete),
                             args.out)
     critical = write_transition(results, args.out)
     for m, entry in critical.items():

@@ -1,8 +1,11 @@
 """Atomic file output: write to a temporary file in the same folder, then rename it into place.
 
 A reader therefore sees the old file, no file or the complete new one, never a partial one.
+Two writers that each read a file, add to it and write it back hold the folder's lock
+(locked_folder) around that, so that neither loses what the other added.
 """
 import contextlib
+import fcntl
 import os
 import tempfile
 from pathlib import Path
@@ -34,3 +37,15 @@ def _umask() -> int:
 def write_text_atomic(path, text: str):
     with atomic_path(path) as temporary:
         temporary.write_text(text)
+
+
+@contextlib.contextmanager
+def locked_folder(folder):
+    """Hold an exclusive flock(2) on `folder` itself, waiting for another holder to let go. The
+    lock is on the folder, not on a file in it, because atomic_path replaces the files."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)                     # closing the descriptor drops the flock

@@ -11,6 +11,7 @@ import math
 import shutil
 import statistics
 import sys
+import threading
 from dataclasses import replace
 from pathlib import Path
 
@@ -111,9 +112,13 @@ def run_replicas(case: HeapCase, out_dir, replicas: int, nprocs=2, force=False, 
                             processors)[0]
 
 
-def run_replica_sets(sets, runner, stream=None, allow_mixed=False, processors=None) -> list:
+def run_replica_sets(sets, runner, stream=None, allow_mixed=False, processors=None,
+                     on_set_complete=None) -> list:
     """Run the replica sets [(case, out_dir, replicas, known)] (as run_replicas) with one
-    runner, so that the replicas of every set share its jobs; returns their summaries."""
+    runner, so that the replicas of every set share its jobs; returns their summaries.
+    on_set_complete(summaries) is called whenever the last heap of a set ends on this machine,
+    with the summaries so far (None for a set with heaps still to run), so that a long study
+    can write the sets it has; the calls do not overlap."""
     stream = stream or sys.stderr
     plans, tasks = [], []
     for case, out_dir, replicas, known in sets:
@@ -141,17 +146,68 @@ def run_replica_sets(sets, runner, stream=None, allow_mixed=False, processors=No
                 tasks.append(task)
                 plan.append((seed, run_dir, task))
         plans.append((case, out_dir, plan))
-    ran = runner.run(tasks, functools.partial(run_heap, allow_mixed=allow_mixed,
-                                              processors=processors))
-    return [_replica_set_summary(case, out_dir, plan, ran, stream)
-            for case, out_dir, plan in plans]
+    progress = _SetProgress(plans, stream, on_set_complete)
+    heap = functools.partial(run_heap, allow_mixed=allow_mixed, processors=processors)
+    progress.record(runner.run(tasks, progress.counting(heap)))
+    return progress.summaries
 
 
-def _replica_set_summary(case, out_dir, plan, ran, stream) -> dict:
+class _SetProgress:
+    """The summaries of replica sets as their heaps end: counting(heap) runs a heap and, when it
+    was its set's last, sums the set up (a set with no heap to run is summed up at once)."""
+
+    def __init__(self, plans, stream, on_set_complete=None):
+        self.plans, self.stream, self.on_set_complete = plans, stream, on_set_complete
+        self.outcomes = {}                          # run folder: summary or UserError
+        self.waiting = [{run_dir for _, run_dir, o in plan if isinstance(o, Task)}
+                        for _, _, plan in plans]
+        self.summaries = [None] * len(plans)
+        self.lock = threading.Lock()
+        for index, waiting in enumerate(self.waiting):
+            if not waiting:
+                self._sum_up(index)
+
+    def counting(self, heap):
+        def run_and_count(case, run_dir, **options):
+            try:
+                outcome = heap(case, run_dir, **options)
+            except UserError as error:
+                self._ended(run_dir, error)
+                raise
+            self._ended(run_dir, outcome)
+            return outcome
+        return run_and_count
+
+    def _ended(self, run_dir, outcome):
+        with self.lock:
+            self.outcomes[Path(run_dir)] = outcome
+            for index, waiting in enumerate(self.waiting):
+                if Path(run_dir) in waiting:
+                    waiting.discard(Path(run_dir))
+                    if not waiting:
+                        self._sum_up(index)
+                        if self.on_set_complete:
+                            self.on_set_complete(list(self.summaries))
+
+    def record(self, ran: dict):
+        """The runner's outcomes, for the sets whose heaps did not end here (a SLURM array)."""
+        self.outcomes.update({task.run_dir: outcome for task, outcome in ran.items()})
+        for index, summary in enumerate(self.summaries):
+            if summary is None:
+                self._sum_up(index)
+
+    def _sum_up(self, index):
+        case, out_dir, plan = self.plans[index]
+        self.summaries[index] = _replica_set_summary(case, out_dir, plan, self.outcomes,
+                                                     self.stream)
+
+
+def _replica_set_summary(case, out_dir, plan, outcomes, stream) -> dict:
+    """The summary of one set, from its plan and the outcomes of its heaps by run folder."""
     records, failed = [], []
     for seed, run_dir, outcome in plan:
         if isinstance(outcome, Task):
-            outcome = ran[outcome]
+            outcome = outcomes[outcome.run_dir]
         if isinstance(outcome, UserError):
             print(f"flexchain: {out_dir.name}/{run_dir.name} failed: {outcome}", file=stream)
             failed.append({"seed": seed, "run_dir": str(run_dir), "error": str(outcome)})

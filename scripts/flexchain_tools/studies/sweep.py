@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from flexchain_tools.core.atomic import atomic_path
+from flexchain_tools.core.atomic import atomic_path, locked_folder
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.repose import PILE, REGIMES
 from flexchain_tools.measure.run_folder import load_results
@@ -171,12 +171,13 @@ def refuse_other_versions(found: dict, out_dir):
 
 
 def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
-              allow_mixed=False, processors=None) -> pd.DataFrame:
+              allow_mixed=False, processors=None, on_cases_complete=None) -> pd.DataFrame:
     """Run every replica of every case that is not complete yet, then collect the results.
     `runner` runs the heaps (heap_runners, slurm_array; default: one at a time on `nprocs`
     ranks), on the `processors` grids (processors.parse_processors; None: LIGGGHTS's).
     Replicas of another code version are refused unless allow_mixed (other_versions); then
-    their rows get CODE_NOTE."""
+    their rows get CODE_NOTE. on_cases_complete(table), if given, gets the rows of the cases
+    complete so far each time a case's last heap ends here (as write_results takes them)."""
     out_dir = Path(out_dir)
     previous = (known_records(load_results(out_dir)) if (out_dir / "results.csv").is_file()
                 else {})
@@ -185,37 +186,48 @@ def run_sweep(cases, out_dir, replicas=3, nprocs=2, stream=None, runner=None,
         refuse_other_versions(found, out_dir)
     sets = [(case, case_dir(out_dir, case), replicas, previous.get(grid_key(grid_values(case))))
             for case in cases]
-    summaries = run_replica_sets(sets, runner or LocalRunner(1, nprocs), stream, allow_mixed,
-                                 processors)
+
+    def table(summaries) -> pd.DataFrame:
+        rows = [row for case, (_, folder, _, _), summary in zip(cases, sets, summaries)
+                if summary is not None for row in case_rows(case, folder, summary, mixed)]
+        return pd.DataFrame(rows, columns=RESULT_COLUMNS + (["code_note"] if mixed else []))
+
+    summaries = run_replica_sets(
+        sets, runner or LocalRunner(1, nprocs), stream, allow_mixed, processors,
+        on_cases_complete and (lambda so_far: on_cases_complete(table(so_far))))
+    return table(summaries)
+
+
+def case_rows(case: HeapCase, folder, summary: dict, mixed: set) -> list:
+    """The results.csv rows of one case's replica set: one per replica (a failed one too) and
+    the aggregate. `mixed`: the (grid key, seed) of replicas kept of another code version."""
+    grid = grid_values(case)
+    key = grid_key(grid)
+    kept_other = any((key, int(r["seed"])) in mixed for r in summary["replicas"])
     rows = []
-    for case, (_, folder, _, _), summary in zip(cases, sets, summaries):
-        grid = grid_values(case)
-        key = grid_key(grid)
-        kept_other = any((key, int(r["seed"])) in mixed for r in summary["replicas"])
-        for record in summary["replicas"]:
-            # the spread of the sectors' slopes, of any regime with fitted sectors
-            row = {**record, **grid, "row": "replica",
-                   "sector_std_deg": record.get("flank_slope_std_deg")}
-            row["angle_std_deg"] = None
-            if (key, int(record["seed"])) in mixed:
-                row["code_note"] = CODE_NOTE
-            rows.append(row)
-        for failure in summary["failed"]:
-            rows.append({**grid, "row": "replica", "regime": "failed", **failure})
-        a = summary["aggregate"]
-        rows.append({**grid, "row": "aggregate", "regime": a["regime"],
-                     "angle_of_repose_deg": a["angle_mean_deg"],
-                     "angle_std_deg": a["angle_std_deg"], "angle_sem_deg": a["angle_sem_deg"],
-                     "n_replicas": a["n_replicas"], "n_piles": a["n_piles"],
-                     "pile_fraction": a["pile_fraction"], "height_ratio": a["height_ratio_mean"],
-                     "settled_aspect_ratio": a["settled_aspect_ratio_mean"],
-                     "regime_reason": a["uncertainty_note"], "run_dir": str(folder),
-                     "error": f"{len(summary['failed'])} replica(s) failed"
-                              if summary["failed"] else None,
-                     "code_note": CODE_NOTE if kept_other else None,
-                     **version_columns(summary["code"])})
-    columns = RESULT_COLUMNS + (["code_note"] if mixed else [])
-    return pd.DataFrame(rows, columns=columns)
+    for record in summary["replicas"]:
+        # the spread of the sectors' slopes, of any regime with fitted sectors
+        row = {**record, **grid, "row": "replica",
+               "sector_std_deg": record.get("flank_slope_std_deg")}
+        row["angle_std_deg"] = None
+        if (key, int(record["seed"])) in mixed:
+            row["code_note"] = CODE_NOTE
+        rows.append(row)
+    for failure in summary["failed"]:
+        rows.append({**grid, "row": "replica", "regime": "failed", **failure})
+    a = summary["aggregate"]
+    rows.append({**grid, "row": "aggregate", "regime": a["regime"],
+                 "angle_of_repose_deg": a["angle_mean_deg"],
+                 "angle_std_deg": a["angle_std_deg"], "angle_sem_deg": a["angle_sem_deg"],
+                 "n_replicas": a["n_replicas"], "n_piles": a["n_piles"],
+                 "pile_fraction": a["pile_fraction"], "height_ratio": a["height_ratio_mean"],
+                 "settled_aspect_ratio": a["settled_aspect_ratio_mean"],
+                 "regime_reason": a["uncertainty_note"], "run_dir": str(folder),
+                 "error": f"{len(summary['failed'])} replica(s) failed"
+                          if summary["failed"] else None,
+                 "code_note": CODE_NOTE if kept_other else None,
+                 **version_columns(summary["code"])})
+    return rows
 
 
 def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
@@ -224,8 +236,15 @@ def write_results(results: pd.DataFrame, out_dir) -> pd.DataFrame:
     the columns they have beyond RESULT_COLUMNS, such as a code_note); then draw the plots
     (draw_sweep_plots, which mark the cases of another version than this code). Every lift row
     at a tube diameter, kept ones included, gets its lift_to_collapse_ratio. Each file whole or
-    not at all. Returns the table."""
+    not at all, under the folder's lock: two studies in one folder keep each other's rows.
+    Returns the table."""
     out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with locked_folder(out_dir):
+        return _merge_and_write(results, out_dir)
+
+
+def _merge_and_write(results: pd.DataFrame, out_dir: Path) -> pd.DataFrame:
     if (out_dir / "results.csv").is_file():
         earlier = load_results(out_dir)
         new_cases = {grid_key(row) for _, row in results.iterrows()}
