@@ -68,12 +68,26 @@ def test_the_lift_ends_at_the_expected_cone_then_at_the_highest_bead():
     assert eta.remaining() == pytest.approx(1000)
 
 
-@pytest.mark.parametrize("aspect_ratio, rise_mm", [(10, 66), (20, 66), (40, 77), (93.3, 110)])
-def test_a_column_of_chains_gives_way_where_the_recorded_lifts_did(aspect_ratio, rise_mm):
+@pytest.mark.parametrize("aspect_ratio, speed, rise_mm, within", [
+    (9.8, 0.04, 66, 0.03), (19.1, 0.02, 66, 0.03), (38.2, 0.02, 77, 0.03), (93.3, 0.02, 110, 0.03),
+    # 5 mm/s, the mean over seeds 1-3 (docs/validation/lab-transition-D16)
+    (1.03, 0.005, 16.0, 0.1), (2.0, 0.005, 22.7, 0.1), (3.93, 0.005, 34.0, 0.1),
+    (7.8, 0.005, 46.0, 0.1), (15.5, 0.005, 59.0, 0.1)])
+def test_a_column_of_chains_gives_way_where_the_recorded_lifts_did(aspect_ratio, speed, rise_mm,
+                                                                   within):
     # the tube's rise at the end of the lifts of M = 12 in the 16 mm tube (docs/heaps.md)
-    chains = replace(SCHEDULE, chain_length=12)
+    chains = replace(SCHEDULE, chain_length=12, lift_speed=speed)
     rise = chains.standing_rise(aspect_ratio * 0.016)
-    assert rise == pytest.approx(rise_mm * 1e-3, rel=0.03)
+    assert rise == pytest.approx(rise_mm * 1e-3, rel=within)
+
+
+def test_a_slow_lift_expects_the_foot_to_give_way_at_sqrt_h_d():
+    chains = replace(SCHEDULE, chain_length=12, lift_speed=0.005)
+    assert chains.standing_rise(0.064) == pytest.approx(math.sqrt(0.064 * 0.016))
+    # twice as fast: 2^0.13 higher, until the line of the fast lifts is lower
+    faster = replace(chains, lift_speed=0.01)
+    assert faster.standing_rise(0.064) == pytest.approx(math.sqrt(0.064 * 0.016) * 2 ** 0.13)
+    assert faster.standing_rise(0.64) == pytest.approx((3.24 + 0.039 * 40) * 0.016)
 
 
 def test_a_column_of_chains_is_expected_to_stand_until_the_tube_is_4_1_diameters_up():
@@ -87,10 +101,16 @@ def test_a_column_of_chains_is_expected_to_stand_until_the_tube_is_4_1_diameters
     # 70 mm up and the column still stands: its top is followed
     eta.feed(thermo(700000, 1e-9, 0.30))
     assert eta.remaining() == pytest.approx((0.304 - 0.070) / PER_STEP + 1000)
-    # a column lower than 4.1 diameters is expected to stand until the tube has passed its top
+    # a short column gives way sooner, at the slow lift's sqrt(H D) (times 2^0.13 at 10 mm/s)
     short = LiftEta(replace(SCHEDULE, chain_length=12, column_height=0.032))
     short.feed("flexchain: lift by 0.034 m in 340000 steps")
-    assert short.remaining() == pytest.approx((0.032 + 0.004) / PER_STEP + 1000)
+    slow_rise = math.sqrt(0.032 * 0.016) * 2 ** 0.13
+    assert cone(0.032) + 0.004 < slow_rise < 0.032 + 0.004
+    assert short.remaining() == pytest.approx(slow_rise / PER_STEP + 1000)
+    # a column lower than that is expected to stand until the tube has passed its top
+    shortest = LiftEta(replace(SCHEDULE, chain_length=12, column_height=0.008))
+    shortest.feed("flexchain: lift by 0.010 m in 100000 steps")
+    assert shortest.remaining() == pytest.approx((0.008 + 0.004) / PER_STEP + 1000)
     # single beads: the cone's end, whatever the column's height
     beads = LiftEta(replace(SCHEDULE, column_height=0.32))
     beads.feed("flexchain: lift by 0.324 m in 3240000 steps")

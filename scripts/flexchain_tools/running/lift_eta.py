@@ -13,8 +13,9 @@ The estimate follows what the deck does:
   h = (3 R^2 H tan^2(angle))^(1/3) (R the tube's radius, H the settled column's height), or
   the highest bead if that is lower. A column of chains stands in the tube until its exposed
   foot gives way: the whole column then falls into a heap below the tube's bottom, and the lift
-  ends. So for chains (M > 1) the tube is expected to rise by `standing_rise` (at most the
-  column's height plus the 2 diameters), unless the cone's end is higher. Once the
+  ends; the slower the lift, the sooner. So for chains (M > 1) the tube is expected to rise
+  by `standing_rise` (at most the column's height plus the 2 diameters), unless the cone's end
+  is higher. Once the
   tube is above that end, the highest bead of each thermo line is the end height: a column
   that still stands, or fell over high, is followed as it is.
 - the rest, like the settle, runs until the kinetic energy per bead is below the threshold at
@@ -43,6 +44,12 @@ UNCALIBRATED_ANGLE_DEG = 35.0
 STANDING_DIAMETERS_MIN = 4.1
 STANDING_DIAMETERS_AT_ZERO = 3.24
 STANDING_DIAMETERS_PER_ASPECT = 0.039
+# A slower lift gives the foot time to give way sooner: at 5 mm/s the columns of M = 12 (H/D 1
+# to 16, 16 mm tube) gave way with the tube sqrt(H D) up, within 7% (H the settled height).
+# Faster, that rise grows as the speed to the power SLOW_RISE_EXPONENT, drawn through the
+# column of H/D 10 lifted at 40 mm/s (66 mm up); the lower of this and the line above counts.
+SLOW_RISE_SPEED = 0.005      # m/s
+SLOW_RISE_EXPONENT = 0.13
 _SETTLED = re.compile(r"^flexchain: settled column height (\S+) m")
 
 
@@ -71,7 +78,9 @@ class LiftSchedule:
         diameter = 2 * self.tube_radius
         diameters = max(STANDING_DIAMETERS_MIN, STANDING_DIAMETERS_AT_ZERO
                         + STANDING_DIAMETERS_PER_ASPECT * column_height / diameter)
-        return diameters * diameter
+        slow = (math.sqrt(column_height * diameter)
+                * (self.lift_speed / SLOW_RISE_SPEED) ** SLOW_RISE_EXPONENT)
+        return min(diameters * diameter, slow)
 
     def lift_end(self, column_height) -> float:
         """The tube's expected rise at the end of the lift (m): 2 diameters above the cone, or
