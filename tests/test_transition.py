@@ -12,7 +12,7 @@ import pytest
 from flexchain_tools.core.checkout import REPO_ROOT
 from flexchain_tools.cli import main
 from flexchain_tools.studies import replicas
-from flexchain_tools.studies.transition import critical_aspect_ratios, heap_shape
+from flexchain_tools.studies.transition import critical_aspect_ratios, heap_shape, tick_values
 from study_fakes import FakeHeaps
 
 # The fake transition: a replica is a pile above an aspect ratio that depends on M and on its
@@ -78,6 +78,13 @@ def test_a_stopped_transition_keeps_the_map_of_its_complete_cases(tmp_path, monk
     assert [p["reached"] for p in critical["12"]["points"]] == pytest.approx([1.1, 2.2])
     assert [p["cones"] for p in critical["12"]["points"]] == [0.0, 0.5]
     assert critical["12"]["bracket"] == pytest.approx([1.1, 2.2])
+
+
+def test_the_plots_ticks_are_the_studys_aspect_ratios_once_each():
+    # chains of 1, 12 and 24 asked for H/D 1, 2 and 16 get whole chains: slightly other H/D
+    asked = [1.0006, 0.982, 1.07, 2.0011, 1.965, 2.09, 16.009, 15.72]
+    assert tick_values(asked) == [1.0, 2.0, 16.0]
+    assert tick_values([0.5, 1, 2, 4, 8]) == [0.5, 1.0, 2.0, 4.0, 8.0]
 
 
 def logistic_midpoint_by_grid(reached, counts) -> float:

@@ -13,6 +13,7 @@ the transition"). A pile that is not toppled is a `cone`.
 """
 import json
 import math
+import statistics
 from pathlib import Path
 
 import numpy as np
@@ -210,6 +211,19 @@ def lab_angle(row) -> float:
     return angle / 90.0 if angle is not None and not pd.isna(angle) else math.nan
 
 
+def tick_values(aspect_ratios) -> list:
+    """The study's aspect ratios as the ticks of a log axis: one per group of values within 10%
+    of each other (a whole number of chains gives each M a slightly different H/D), at the
+    group's median to 2 digits."""
+    groups = []
+    for value in sorted(aspect_ratios):
+        if groups and value <= 1.1 * groups[-1][0]:
+            groups[-1].append(value)
+        else:
+            groups.append([value])
+    return [float(f"{statistics.median(group):.2g}") for group in groups]
+
+
 def plot_transition(table: pd.DataFrame, critical: dict, path):
     """Left, the lab's axes: theta/90 deg of every replica against the H/D its settle reached,
     one colour per M (filled: cones and standing columns, joined by their mean per aspect
@@ -246,8 +260,7 @@ def plot_transition(table: pd.DataFrame, critical: dict, path):
                 axes.axvline(value, color=colour, ls=":", lw=1)
             axes.set_xscale("log")
             axes.set_xlabel("aspect ratio H/D of the settled column")
-    # the study's aspect ratios as the ticks of the log axes
-    ticks = sorted(table["aspect_ratio"].dropna().unique())
+    ticks = tick_values(table["aspect_ratio"].dropna())
     for axes in (angles, heights):
         axes.xaxis.set_minor_formatter(NullFormatter())
         axes.set_xticks(ticks, [f"{t:g}" for t in ticks])
