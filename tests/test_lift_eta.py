@@ -70,7 +70,7 @@ def test_the_lift_ends_at_the_expected_cone_then_at_the_highest_bead():
 
 @pytest.mark.parametrize("aspect_ratio, speed, rise_mm, within", [
     (9.8, 0.04, 66, 0.03), (19.1, 0.02, 66, 0.03), (38.2, 0.02, 77, 0.03), (93.3, 0.02, 110, 0.03),
-    # 5 mm/s, the mean over seeds 1-3 (docs/validation/lab-transition-D16)
+    # 5 mm/s, the mean over seeds 1-3, 1-2 at H/D 16 (docs/validation/lab-transition-D16)
     (1.03, 0.005, 16.0, 0.1), (2.0, 0.005, 22.7, 0.1), (3.93, 0.005, 34.0, 0.1),
     (7.8, 0.005, 46.0, 0.1), (15.5, 0.005, 59.0, 0.1)])
 def test_a_column_of_chains_gives_way_where_the_recorded_lifts_did(aspect_ratio, speed, rise_mm,
