@@ -139,6 +139,24 @@ def test_a_tall_fill_grows_in_slabs_that_stack_without_overlap(tmp_path):
     assert 0.1 < chain_set.packing < 0.2
 
 
+def test_slabs_of_a_given_number_of_chains_stack_in_chain_order(tmp_path):
+    # The fed funnel's portions: 50 chains of 12 in slabs of 20, 20 and 10 chains, each above the
+    # one before, numbered from the bottom slab up, although the fill is short enough for one.
+    container = Cylinder(0.0175, 0.5)
+    chain_set = build_chains(50, 12, container, packing=0.3, seed=4, slab_chains=20)
+    write_data_file(chain_set, tmp_path / "chains.data")
+    check_chains(tmp_path / "chains.data", 50, 12, container)
+    z = chain_set.positions[..., 2]
+    slabs = [z[:20], z[20:40], z[40:]]
+    for below, above in zip(slabs, slabs[1:]):
+        assert below.max() + D <= above.min() + TOL
+    one_fill = build_chains(50, 12, container, packing=0.3, seed=4).positions[..., 2]
+    assert one_fill[:20].max() > one_fill[20:].min()        # unsorted: the chains interleave
+    for bad in (0, 2.5):
+        with pytest.raises(UserError, match="chains per slab must be an integer of at least 1"):
+            build_chains(50, 12, container, slab_chains=bad)
+
+
 def test_same_seed_same_file_other_seed_other_file(tmp_path):
     container = Cylinder(0.02, 0.1)
     for name, seed in (("a", 3), ("b", 3), ("c", 4)):

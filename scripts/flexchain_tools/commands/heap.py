@@ -24,7 +24,7 @@ from flexchain_tools.studies.replicas import run_replicas
 # The options of a case that a sweep takes as lists (its grid is their product), with the
 # HeapCase override each one sets.
 GRID_OPTIONS = ("chain_length", "mu", "beads", "lift_speed", "kn", "aspect_ratio",
-                "tube_diameter")
+                "tube_diameter", "feed_beads")
 # A tube diameter below this many mm is taken for one given in metres by mistake.
 SMALLEST_TUBE_MM = 1.0
 
@@ -90,6 +90,11 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
                             help="pour only: the base the heap forms on: rough (a fixed layer "
                                  "of beads on the disk, the default) or flat (the bare disk, wall "
                                  "friction only); see docs/heaps.md")
+    option("feed_beads", "--feed-beads", type=int, metavar="N",
+           help="funnel only: pour the beads into the funnel in portions of N (whole chains), "
+                "the next once fewer than N/2 of those poured are left above its tip; the "
+                "portions wait above the hopper (default: the whole fill at the start; "
+                "docs/heaps.md, \"The fed funnel\")")
     option("lift_speed", "--lift-speed", type=float, metavar="V",
            help="lift only: speed of the tube (m/s) instead of the preset's")
     option("kn", "--kn", type=float, metavar="N_PER_M",
@@ -111,7 +116,8 @@ def case_from_args(args, **grid):
                      seed=args.seed, beads=values["beads"], lift_speed=values["lift_speed"],
                      kn=values["kn"], aspect_ratio=values["aspect_ratio"],
                      base=getattr(args, "base", None),
-                     tube_diameter=metres_of_tube(values["tube_diameter"]))
+                     tube_diameter=metres_of_tube(values["tube_diameter"]),
+                     feed_beads=values["feed_beads"])
 
 
 def with_calibrated_defaults(args):
@@ -265,7 +271,8 @@ def describe_case(case, nprocs) -> str:
                   f"{case.aspect_ratio:.3g}, lifted at {1e3 * case.preset.lift_speed:g} mm/s")
     elif case.protocol == "funnel":
         method = (f"the lab's funnel, a {1e3 * FUNNEL_MOUTH_DIAMETER:g} mm mouth "
-                  f"{1e2 * FUNNEL_TIP_GAP:g} cm above the heap")
+                  f"{1e2 * FUNNEL_TIP_GAP:g} cm above the heap"
+                  + (f", fed {case.feed_beads} beads at a time" if case.feed_beads else ""))
     else:
         method = f"pour (ours) through a wide funnel onto a {case.base} disk"
     lab = calibrated_case(case.chain_length)
@@ -337,8 +344,10 @@ def print_funnel(outputs):
     if state == "empty":
         print(f"funnel: empty {where}")
     elif state == "jammed":
+        waiting = outputs.get("n_beads_not_poured") or 0
+        unpoured = f" ({waiting} of them in portions never poured)" if waiting else ""
         print(f"funnel: JAMMED {where}: an arch holds {left} beads at rest in the hopper and "
-              f"funnel; the heap below is measured without them")
+              f"funnel{unpoured}; the heap below is measured without them")
     else:
         print(f"funnel: NOT EMPTY at the time limit {where}: {left} beads still in the hopper "
               f"and funnel; the heap below is measured without them")

@@ -79,7 +79,7 @@ def study_runner(args, layout: Layout, out, processors=None):
 def grid_cases(args, **fixed) -> list:
     """The product of the list options' values, as validated cases (an option not given takes
     the preset's value; `fixed` sets options the command left out)."""
-    lists = {name: [fixed[name]] if name in fixed else _as_list(getattr(args, name))
+    lists = {name: [fixed[name]] if name in fixed else _as_list(getattr(args, name, None))
              for name in GRID_OPTIONS}
     cases = [case_from_args(args, **dict(zip(lists, values)))
              for values in itertools.product(*lists.values())]

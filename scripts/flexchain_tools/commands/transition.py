@@ -34,7 +34,7 @@ def register(subparsers):
         "transition", help="the column-to-pile transition: the heap's shape against aspect ratio",
         description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_sweep_options(parser, "transition", replicas=2,
-                      lists=("chain_length", "aspect_ratio"), without=("protocol", "base"))
+                      lists=("chain_length", "aspect_ratio"), without=("protocol", "base", "feed_beads"))
     parser.set_defaults(func=run, protocol="lift")    # only the lift has a settled column
 
 

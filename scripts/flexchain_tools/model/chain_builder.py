@@ -23,6 +23,8 @@ that height, one on top of the other, each from its own set of chains: the stall
 by a diameter per window, and every chain not yet grown is tried in every round, so a single
 tall fill costs rounds and chains at once (the lab's 34,000 beads in its 16 mm tube took 19 min
 as one fill; in 8 slabs, 98 s). No chain crosses from one slab into the next.
+A caller may also ask for slabs of a given number of chains (the fed funnel pours its fill in
+such portions, docs/heaps.md). Chains are numbered slab by slab, from the bottom.
 
 Conventions: SI units, the container's axis is z, its base at z = 0, centred on x = y = 0.
 """
@@ -253,14 +255,17 @@ def _check_options(n_chains, chain_length, container, diameter, density, gap, l0
 def build_chains(n_chains: int, chain_length: int, container: Container, diameter: float = 2e-3,
                  density: float = 7850.0, gap: float = 0.5e-3, l0: float = 1e-3,
                  theta0_deg: float = 140.0, packing: float = 0.15, seed: int = 1,
-                 max_rounds: Optional[int] = None) -> ChainSet:
+                 max_rounds: Optional[int] = None,
+                 slab_chains: Optional[int] = None) -> ChainSet:
     """Grow `n_chains` random chains of `chain_length` beads in the bottom of `container`.
 
     The chains start in the part of the container below the height at which the beads' volume
     fraction is `packing` (at least three diameters). When the growth stalls there (a window of
     M + 10 rounds places less than a quarter of the missing beads), that top rises by one
     diameter, up to the container's height. A fill taller than SLAB_ASPECT container widths
-    grows in slabs of about equal numbers of chains, each on top of the one below.
+    grows in slabs of about equal numbers of chains, each on top of the one below; with
+    `slab_chains`, every slab but the last has that many chains, whatever the height.
+    Chains are numbered slab by slab, from the bottom slab up.
     Raises UserError if the first height is above the container, or if a slab's growth does not
     finish within `max_rounds` rounds (default: 60 M + 400 plus the rounds for rising to the
     container's top).
@@ -275,10 +280,16 @@ def build_chains(n_chains: int, chain_length: int, container: Container, diamete
             f"at the builder's packing fraction {packing:g} they fill {fill_height:.4g} m; "
             f"use fewer beads, a larger container or a higher --packing (at most 0.3)")
     rng = np.random.default_rng(seed)
-    slabs = min(math.ceil(fill_height / (SLAB_ASPECT * container.width)), n_chains)
-    slab_chains = np.diff(np.round(np.linspace(0, n_chains, slabs + 1)).astype(int))
+    if slab_chains is None:
+        slabs = min(math.ceil(fill_height / (SLAB_ASPECT * container.width)), n_chains)
+        counts = np.diff(np.round(np.linspace(0, n_chains, slabs + 1)).astype(int))
+    else:
+        if not (isinstance(slab_chains, (int, np.integer)) and slab_chains >= 1):
+            raise UserError(f"the chains per slab must be an integer of at least 1, got "
+                            f"{slab_chains}")
+        counts = np.diff([*range(0, n_chains, slab_chains), n_chains])
     parts, base = [], 0.0
-    for count in slab_chains:
+    for count in counts:
         room = container.above(base)
         top = min(_start_height(count * chain_length, diameter, packing, room.area), room.height)
         grower = _Grower(count, chain_length, room, top, diameter, bond=diameter + gap,

@@ -64,6 +64,8 @@ class HeapCase:
     base: Optional[str] = None             # pour: one of BASES; lift: None (its floor plate)
     tube_diameter: Optional[float] = None  # lift: the tube's inner diameter (m), if given;
                                            # None: it follows from the beads and the H/D
+    feed_beads: Optional[int] = None       # funnel: the beads poured into it at a time, whole
+                                           # chains (the fed funnel); None: all at the start
 
     def validate(self):
         if self.protocol not in PROTOCOLS:
@@ -87,6 +89,9 @@ class HeapCase:
         if self.protocol != "lift" and self.aspect_ratio is not None:
             raise UserError("--aspect-ratio sets the settled column of the lift protocol; "
                             f"the {self.protocol} has none")
+        if self.protocol != "funnel" and self.feed_beads is not None:
+            raise UserError(f"--feed-beads sets the portions poured into the lab's funnel "
+                            f"(--protocol funnel); the {self.protocol} has no such funnel")
         if self.protocol == "pour":
             if self.base not in BASES:
                 raise UserError(f"--base must be one of {', '.join(BASES)}, got {self.base!r}")
@@ -95,6 +100,7 @@ class HeapCase:
             raise UserError(f"--base sets the pour's base; the {self.protocol} forms its heap "
                             "on the plate z = 0 (wall friction only)")
         if self.protocol == "funnel":
+            self._validate_feed()
             return
         if not (self.aspect_ratio is not None and 0 < self.aspect_ratio < math.inf):
             raise UserError(f"--aspect-ratio H/D must be a positive number, got "
@@ -118,6 +124,23 @@ class HeapCase:
                 f"would be the wall's and chains could not turn back in it; for these beads "
                 f"H/D must be at most {largest:.3g} (or use more --beads)")
 
+    def _validate_feed(self):
+        if self.feed_beads is None:
+            return
+        m = self.chain_length
+        if not (isinstance(self.feed_beads, int) and m <= self.feed_beads <= self.n_beads):
+            raise UserError(f"--feed-beads must be an integer from one chain ({m} beads) to the "
+                            f"case's {self.n_beads} beads, got {self.feed_beads}")
+        if self.feed_beads % m:
+            below = self.feed_beads - self.feed_beads % m
+            raise UserError(f"--feed-beads {self.feed_beads} is not a whole number of chains of "
+                            f"M = {m}: use {max(below, m)} or {below + m}")
+
+    @property
+    def feed_chains(self) -> Optional[int]:
+        """The chains of a fed funnel's portion; None: not fed."""
+        return None if self.feed_beads is None else self.feed_beads // self.chain_length
+
     @property
     def bead_mass(self) -> float:
         """The mass of the case's beads (kg)."""
@@ -133,7 +156,8 @@ class HeapCase:
 
 
 def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
-              kn=None, aspect_ratio=None, base=None, tube_diameter=None) -> HeapCase:
+              kn=None, aspect_ratio=None, base=None, tube_diameter=None,
+              feed_beads=None) -> HeapCase:
     """The case of a preset with the given overrides (None: the preset's); for the lift, the
     aspect ratio defaults to the preset's for this chain length, for the pour the base to
     rough; the funnel takes neither, nor a lift speed. A lift's tube_diameter (m) fixes the
@@ -160,13 +184,14 @@ def make_case(protocol, chain_length, mu, preset="default", seed=1, beads=None, 
                             "the two, the other follows from the tube (the lab fixes the tube "
                             "and sets the H/D by the mass it pours in)")
     case = _case_of(protocol, chain_length, mu, preset, seed, beads, lift_speed, kn,
-                    aspect_ratio, base, tube_diameter)
+                    aspect_ratio, base, tube_diameter, feed_beads)
     case.validate()
     return case
 
 
 def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, lift_speed=None,
-             kn=None, aspect_ratio=None, base=None, tube_diameter=None) -> HeapCase:
+             kn=None, aspect_ratio=None, base=None, tube_diameter=None,
+             feed_beads=None) -> HeapCase:
     p = PRESETS[preset]
     if tube_diameter is None and preset in PRESET_TUBE_DIAMETERS and protocol == "lift":
         # the preset's tube, filled with its beads unless the H/D or the beads are given
@@ -188,7 +213,8 @@ def _case_of(protocol, chain_length, mu, preset="default", seed=1, beads=None, l
         aspect_ratio = p.aspect_ratio(chain_length)
     if base is None and protocol == "pour":
         base = BASES[0]
-    return HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base, tube_diameter)
+    return HeapCase(protocol, chain_length, mu, p, seed, aspect_ratio, base, tube_diameter,
+                    feed_beads)
 
 
 def beads_in_tube(diameter: float, aspect_ratio: float, chain_length: int) -> int:
@@ -211,7 +237,7 @@ def tube_aspect_ratio(diameter: float, n_beads: int, chain_length: int) -> float
 # How a case's folder name writes a value that differs from its preset's case, by field (of
 # HeapCase or its Preset), in the order the name lists them; other fields as <field><value>.
 NAME_PARTS = {"n_beads": "N{}", "lift_speed": "v{}", "aspect_ratio": "ar{}", "kn": "kn{}",
-              "base": "{}", "tube_diameter": "D{}mm", "seed": "seed{}"}
+              "base": "{}", "tube_diameter": "D{}mm", "feed_beads": "fed{}", "seed": "seed{}"}
 # Fields that a name writes in other units than the case stores: the tube in mm.
 NAME_SCALES = {"tube_diameter": 1e3}
 

@@ -48,6 +48,9 @@ SETTLED_LINE = re.compile(r"^flexchain: settled column height (\S+) m, aspect ra
 FUNNEL_LINE = re.compile(r"^flexchain: funnel (empty|jammed|not empty) at step (\d+) "
                          r"\(t = (\S+) s\): (\d+) beads in the hopper and funnel, tip at (\S+) m, "
                          r"risen by (\S+) m", re.MULTILINE)
+# The fed funnel's line after it (inputs/in.heap_funnel, --feed-beads).
+FED_LINE = re.compile(r"^flexchain: fed funnel: (\d+) of (\d+) chains poured, (\d+) beads not "
+                      r"poured", re.MULTILINE)
 
 
 def _last_line(run_dir: Path, pattern) -> Optional[tuple]:
@@ -73,14 +76,18 @@ def settled_column(run_dir: Path) -> Optional[dict]:
 def funnel_end(run_dir: Path) -> Optional[dict]:
     """The funnel at the end of the funnel deck's run, as it printed it (the newest log that has
     it): empty, jammed (beads at rest above its tip: an arch stopped the flow) or not empty
-    (beads still moving at the time limit); None if no log has it."""
+    (beads still moving at the time limit); None if no log has it. A fed funnel also gives
+    the beads of the portions it never poured (n_beads_not_poured; 0 for one not fed), which
+    n_beads_in_funnel counts among the beads above its tip."""
     found = _last_line(run_dir, FUNNEL_LINE)
     if found is None:
         return None
     state, step, time_s, left, tip, risen = found
+    fed = _last_line(run_dir, FED_LINE)
     return {"funnel_state": state, "funnel_end_step": int(step),
             "funnel_end_time_s": float(time_s), "n_beads_in_funnel": int(left),
-            "funnel_tip_m": float(tip), "funnel_risen_m": float(risen)}
+            "funnel_tip_m": float(tip), "funnel_risen_m": float(risen),
+            "n_beads_not_poured": int(fed[2]) if fed else 0}
 
 
 def _exists(out_dir) -> UserError:

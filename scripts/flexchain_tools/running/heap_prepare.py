@@ -26,10 +26,13 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
     radius = container_radius(case)
     volume = case.n_chains * case.chain_length * bead_volume(d0)
     build_height = volume / (LOOSEST_GROWTH * math.pi * radius**2) + 4 * d0
+    portions = 1 if case.feed_chains is None else math.ceil(case.n_chains / case.feed_chains)
+    if portions > 1:        # each slab is at least 3 d0 high (chain_builder)
+        build_height += portions * 4 * d0
     try:
         chains = build_chains(case.n_chains, case.chain_length, Cylinder(radius, build_height),
                               diameter=d0, density=bead_density(), packing=BUILD_PACKING,
-                              seed=case.seed)
+                              seed=case.seed, slab_chains=case.feed_chains)
     except UserError as error:
         if case.protocol == "lift":
             raise UserError(f"--aspect-ratio {case.aspect_ratio:g} (a tube of radius "
@@ -70,8 +73,15 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
                                         funnel.tip_z, funnel.funnel_top, tube_height, aspect=8.0)
         # The time limit: the pour's, and FUNNEL_TIME_MARGIN times the discharge time of free
         # beads through the mouth. An arch that stops the flow ends the run sooner, at rest.
+        # A fed funnel adds, per portion, twice its fall from the hopper's bottom to the tip.
+        fall = math.sqrt(2 * (funnel.funnel_top - funnel.tip_z) / gravity())
         max_time = (p.max_settle_time + p.max_rest_time + 0.5 + FUNNEL_TIME_MARGIN
-                    * beverloo_discharge_time(case.n_beads, FUNNEL_MOUTH_DIAMETER))
+                    * beverloo_discharge_time(case.n_beads, FUNNEL_MOUTH_DIAMETER)
+                    + (2 * portions * fall if portions > 1 else 0.0))
+        if case.feed_chains is not None:
+            _hold_above_hopper(chains, case.feed_chains, funnel.max_rise + d0)
+            variables.update(feed_chains=case.feed_chains, feed_threshold=case.feed_beads / 2,
+                             chain_length=case.chain_length, funnel_top=funnel.funnel_top)
         variables.update(hopper_mesh="hopper.stl", funnel_mesh="funnel.stl",
                          tip_z=funnel.tip_z, tip_gap=FUNNEL_TIP_GAP, rise_step=FUNNEL_RISE_STEP,
                          rise_accel=FUNNEL_RISE_ACCELERATION, top_speed=FUNNEL_TOP_SPEED,
@@ -104,6 +114,13 @@ def prepare(case: HeapCase, run_dir: Path) -> dict:
             "n_base_beads": 0 if fixed_beads is None else len(fixed_beads),
             "geometry": geometry,
             "fill_packing": round(chains.packing, 4)}   # the builder's loose fill
+
+
+def _hold_above_hopper(chains, first_portion: int, lift: float):
+    """Lift every chain after the first `first_portion` (the fed funnel's slabs not poured
+    at the start) by `lift` (m): above what the rising funnel can reach, so that they wait clear
+    of it until inputs/funnel_feed.in pours them."""
+    chains.positions[first_portion:, :, 2] += lift
 
 
 def settle_time_bound(rest_time, fill_height, column_height) -> float:

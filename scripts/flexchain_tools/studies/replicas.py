@@ -31,6 +31,7 @@ RECORD_FIELDS = ("regime", "regime_reason", "angle_of_repose_deg", "angle_std_de
                  "footprint_radius_m", "disk_radius_m", "n_beads_lost",
                  # the funnel's end: empty, jammed or not empty (heap.funnel_end); None otherwise
                  "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
+                 "n_beads_not_poured",
                  # contact overlaps over R at rest and while the heap forms (measure/overlap.py)
                  "max_overlap_at_rest", "mean_overlap_at_rest", "max_overlap_forming",
                  "mean_overlap_forming")

@@ -33,7 +33,7 @@ from flexchain_tools.studies.replicas import (RECORD_FIELDS, record_version, rep
 
 # The values that define a case in results.csv; the grid of a sweep varies some of them.
 GRID_COLUMNS = ["protocol", "preset", "chain_length", "mu", "n_beads", "lift_speed", "kn",
-                "aspect_ratio", "base", "tube_diameter_m"]
+                "aspect_ratio", "base", "tube_diameter_m", "feed_beads"]
 RESULT_COLUMNS = GRID_COLUMNS + [
     "row", "seed", "regime", "angle_of_repose_deg", "sector_std_deg", "angle_std_deg",
     "angle_sem_deg", "n_replicas", "n_piles", "pile_fraction", "flank_slope_deg",
@@ -42,6 +42,7 @@ RESULT_COLUMNS = GRID_COLUMNS + [
     "lift_to_collapse_ratio", "height_m",
     "base_radius_m", "n_sectors_fitted", "footprint_radius_m", "disk_radius_m", "n_beads_lost",
     "funnel_state", "n_beads_in_funnel", "funnel_end_time_s", "funnel_risen_m",
+    "n_beads_not_poured",
     "max_overlap_at_rest", "mean_overlap_at_rest", "max_overlap_forming", "mean_overlap_forming",
     "regime_reason", "run_dir", "error", *CODE_COLUMNS]
 # The note on a row that --allow-mixed kept beside rows of this code's version.
@@ -50,7 +51,8 @@ CODE_NOTE = "made by another code version than its study's other rows (kept with
 PLOTTED = {"chain_length": "chain length M (beads)", "mu": "friction coefficient mu",
            "n_beads": "beads", "lift_speed": "lift speed (m/s)",
            "kn": "contact stiffness k_n (N/m)", "aspect_ratio": "aspect ratio H/D (target)",
-           "tube_diameter_m": "tube diameter D (m)"}
+           "tube_diameter_m": "tube diameter D (m)",
+           "feed_beads": "beads per portion poured into the funnel"}
 
 
 def case_dir(out_dir, case: HeapCase) -> Path:
@@ -62,7 +64,7 @@ def grid_values(case: HeapCase) -> dict:
             "chain_length": case.chain_length, "mu": case.mu, "n_beads": case.n_beads,
             "lift_speed": case.preset.lift_speed, "kn": case.preset.kn,
             "aspect_ratio": case.aspect_ratio, "base": case.base,
-            "tube_diameter_m": case.tube_diameter}
+            "tube_diameter_m": case.tube_diameter, "feed_beads": case.feed_beads}
 
 
 def grid_key(values: dict) -> tuple:
@@ -118,7 +120,8 @@ def case_of_key(key: tuple, seed: int) -> HeapCase:
                      values["preset"], seed=seed, beads=number("n_beads", int),
                      lift_speed=number("lift_speed") if values["protocol"] == "lift" else None,
                      kn=number("kn"), aspect_ratio=None if diameter else number("aspect_ratio"),
-                     base=values["base"] or None, tube_diameter=diameter)
+                     base=values["base"] or None, tube_diameter=diameter,
+                     feed_beads=number("feed_beads", int))
 
 
 def other_versions(cases, out_dir, replicas, known: dict) -> dict:
