@@ -12,7 +12,9 @@ import pytest
 from conftest import flexchain
 from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
+from flexchain_tools.measure.data_file import read_data_snapshot
 from flexchain_tools.measure.dump import read_snapshot
+from flexchain_tools.model.chain_builder import ChainSet, Cylinder, write_data_file
 from flexchain_tools.model.heap_case import FunnelGeometry, case_name, make_case
 from flexchain_tools.running.liggghts import run_liggghts
 
@@ -72,20 +74,13 @@ def test_the_portions_not_poured_wait_clear_of_the_rising_funnel(tmp_path):
     assert float(variables["funnel_top"]) == pytest.approx(geometry.funnel_top, abs=1e-15)
     # the data file's beads by molecule: the first portion in the hopper, the others lifted
     # above the highest the funnel can rise to, each portion above the one before
-    atoms = read_data_atoms(out / "chains.data")
-    portion = (atoms["mol"] - 1) // 20
-    z = atoms["z"]
+    atoms = read_data_snapshot(out / "chains.data").atoms
+    portion = ((atoms["mol"] - 1) // 20).to_numpy()
+    z = atoms["z"].to_numpy()
     assert z[portion == 0].min() > geometry.funnel_top
     assert z[portion == 1].min() > geometry.funnel_top + geometry.max_rise + D0 / 2
     for k in (0, 1):
         assert z[portion == k].max() + D0 <= z[portion == k + 1].min() + 1e-12
-
-
-def read_data_atoms(path):
-    """Molecule and z of each bead of a data file (Atoms: id type x y z diameter density mol)."""
-    lines = path.read_text().split("Atoms")[1].split("\n\n")[1].splitlines()
-    rows = np.array([line.split() for line in lines], dtype=float)
-    return {"mol": rows[:, 7].astype(int), "z": rows[:, 4]}
 
 
 # --- the next portion, on a state made by hand (inputs/funnel_feed.in) ---------------------------
@@ -126,7 +121,6 @@ print          "fed: $(count(poured)) $(bound(third,zmin)) $(bound(fourth,zmin))
 
 
 def feed_state(run_deck, tmp_path, z2, threshold):
-    from flexchain_tools.model.chain_builder import ChainSet, Cylinder, write_data_file
     positions = np.array([[(0.0, 0.0, 0.001), (0.0025, 0.0, 0.001)],
                           [(0.0, 0.0, z2), (0.0025, 0.0, z2)],
                           [(0.0, 0.0, 0.08), (0.0025, 0.0, 0.08)],
