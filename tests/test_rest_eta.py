@@ -8,8 +8,8 @@ import pytest
 
 from flexchain_tools.running.deck_runner import Progress, steps_estimate
 from flexchain_tools.running.lift_eta import LiftEta
-from flexchain_tools.running.rest_eta import (FUNNEL_REST_TIME, PourEta, RestEstimate,
-                                               rest_check)
+from flexchain_tools.running.rest_eta import (FUNNEL_REST_SHARE, FUNNEL_SHARE_BEFORE_RATE,
+                                               PourEta, RestEstimate, rest_check)
 
 CHECK = 1000                 # steps of a rest check
 REST_KE = 1e-10              # J per bead
@@ -119,41 +119,70 @@ def test_the_pour_has_no_estimate_while_a_bead_is_in_its_funnel_then_the_decay_f
     assert eta.remaining() == pytest.approx(AT_THRESHOLD - 24200 + CHECK)
 
 
-def test_an_empty_funnel_rests_after_the_expected_time_then_by_the_decay_a_jam_has_none():
+def draining(step, full=100, start=4000, empty=20200):
+    """Beads above the tip: `full` until `start`, then falling at a steady rate to 0 at `empty`."""
+    return full if step <= start else max(0.0, full * (empty - step) / (empty - start))
+
+
+def test_an_empty_funnel_rests_a_share_of_its_flow_after_it_then_by_the_decay_a_jam_has_none():
     eta = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
     jammed = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
-    for line in [FUNNEL_HEADER] + [funnel_line(step, 3) for step in range(0, 20001, THERMO)]:
-        eta.feed(line)
-        jammed.feed(line)
-    assert eta.remaining() is None and jammed.remaining() is None
-    rest_steps = math.ceil(FUNNEL_REST_TIME / 1e-5)
-    for step in range(20200, 30001, THERMO):                     # empty from 20,200 on
-        eta.feed(funnel_line(step, 0))
-        jammed.feed(funnel_line(step, 3))
-    assert eta.remaining() == 20200 + rest_steps - 30000
+    eta.feed(FUNNEL_HEADER)
+    jammed.feed(FUNNEL_HEADER)
+    for step in range(0, 24001, THERMO):                 # empty from 20,200 on
+        eta.feed(funnel_line(step, draining(step)))
+        jammed.feed(funnel_line(step, max(3.0, draining(step))))  # an arch holds the last 3
+    # the flow ran from the last full row (4,000) to the funnel's emptying (20,200)
+    rest_end = 20200 + FUNNEL_REST_SHARE * (20200 - 4000)
+    assert eta.remaining() == pytest.approx(rest_end - 24000)
     assert jammed.remaining() is None
-    for step in range(30200, 40001, THERMO):                     # past the expected rest
+    for step in range(24200, 40001, THERMO):             # past the expected rest
         eta.feed(funnel_line(step, 0))
-    assert 20200 + rest_steps < 40000
+    assert rest_end < 40000
     assert eta.remaining() == pytest.approx(AT_THRESHOLD - 40000 + CHECK)
 
 
-def test_while_the_funnel_drains_its_beads_left_at_the_last_checks_rate_give_its_end():
+def spurts(step):
+    """3,200 beads above the tip until step 5,000, then 32 leave every 800 steps: 0.04 a step
+    on the whole, the last check's rate above or below that."""
+    return 3200 - 32 * max(0, math.ceil((step - 5000) / 800))
+
+
+def test_while_the_funnel_drains_its_beads_left_at_the_flows_mean_rate_give_its_end():
     eta = steps_estimate("funnel", VARIABLES, 1, 10 ** 6)
     eta.feed(FUNNEL_HEADER)
-    for step in range(0, 5001, THERMO):                # the first beads reach the mouth
-        eta.feed(funnel_line(step, 3200))
+    for step in range(0, 5001, THERMO):                  # the first beads reach the mouth
+        eta.feed(funnel_line(step, spurts(step)))
     assert eta.remaining() is None
-    for step in range(5200, 20001, THERMO):            # then 40 beads leave per 1,000 steps
-        eta.feed(funnel_line(step, 3200 - 40 * (step - 5000) // 1000))
-    # 2,600 beads left at 0.04 a step, then FUNNEL_REST_TIME at dt = 1e-5 s
-    assert eta.remaining() == pytest.approx(2600 / 0.04 + math.ceil(FUNNEL_REST_TIME / 1e-5))
+    for step in range(5200, 20001, THERMO):
+        eta.feed(funnel_line(step, spurts(step)))
+    assert spurts(20000) > (1 - FUNNEL_SHARE_BEFORE_RATE) * 3200
+    assert eta.remaining() is None                       # not yet a quarter out
+    for step in range(20200, 30001, THERMO):
+        eta.feed(funnel_line(step, spurts(step)))
+    left = spurts(30000)
+    to_empty = left * (30000 - 5000) / (3200 - left)     # at the mean rate since step 5,000
+    assert eta.remaining() == pytest.approx(
+        to_empty + FUNNEL_REST_SHARE * (30000 + to_empty - 5000))
+    last_checks_rate = (spurts(28800) - left) / 1200
+    assert last_checks_rate != pytest.approx((3200 - left) / 25000, rel=0.1)
     assert steps_estimate("funnel", VARIABLES, 1, 30000).remaining() is None
     capped = steps_estimate("funnel", VARIABLES, 1, 30000)
-    for line in [FUNNEL_HEADER] + [funnel_line(s, 3200 - 40 * s // 1000)
+    for line in [FUNNEL_HEADER] + [funnel_line(s, 3200 - 80 * s // 1000)
                                    for s in range(0, 20001, THERMO)]:
         capped.feed(line)
-    assert capped.remaining() == 10000                 # the bound
+    assert capped.remaining() == 10000                   # the bound
+
+
+def test_a_funnel_whose_count_stops_falling_for_a_check_gives_only_the_bound():
+    eta = steps_estimate("funnel", VARIABLES, 1, 10 ** 6)
+    eta.feed(FUNNEL_HEADER)
+    for step in range(0, 30001, THERMO):
+        eta.feed(funnel_line(step, spurts(step)))
+    assert eta.remaining() is not None
+    for step in range(30200, 31401, THERMO):             # no bead leaves for 1,200 steps
+        eta.feed(funnel_line(step, spurts(30000)))
+    assert eta.remaining() is None
 
 
 def test_the_pours_progress_line_gives_the_bound_while_it_flows_then_the_estimate():

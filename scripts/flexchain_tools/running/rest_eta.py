@@ -167,32 +167,40 @@ def pour_eta(variables: dict, max_steps: int, funnel_bottom: float) -> PourEta:
     return PourEta(variables, max_steps, lambda row: float(row[ZMAX]) >= funnel_bottom)
 
 
-# The time from the funnel's emptying to rest, expected while it drains: three recorded funnels
-# took 0.16, 0.22 and 0.14 s (M = 1 of 800 beads, M = 12 of 720, M = 1 of 3,200; docs/heaps.md,
-# "Progress"); the rule takes a time within their range.
-FUNNEL_REST_TIME = 0.15      # s
+# The time from the funnel's emptying to rest, as a share of the flow's time (from the flow
+# reaching the mouth to the funnel empty): 0.15-0.91 over the 29 fed funnels of 3,360 chain beads
+# and 1,657 single beads in docs/validation (lab-calibration-M12, lab-funnel-fed,
+# lab-funnel-predictions); the rule takes 0.35, near their median (docs/heaps.md, "Progress").
+FUNNEL_REST_SHARE = 0.35
+# The first beads out drain faster than the rest (a fed funnel's first portion by a quarter):
+# the flow's mean rate counts once this share of the beads above the tip has left.
+FUNNEL_SHARE_BEFORE_RATE = 0.25
 
 
 class FunnelEta(PourEta):
     """The lab's funnel's (inputs/in.heap_funnel): its material flows while a bead is above the
-    funnel's tip (`c_in_funnel`). It flows out through the mouth at a nearly steady rate, so
-    while it does, the beads left above the tip at the rate of the last check give the steps to
-    the funnel's end, and FUNNEL_REST_TIME those from there to rest. While the count does not
-    fall (the flow has not reached the mouth, or an arch holds it), there is no estimate. Once
-    the funnel is empty, the rest is expected FUNNEL_REST_TIME after it, and past that the
-    energy's decay gives it (PourEta)."""
+    funnel's tip (`c_in_funnel`, a fed funnel's portions still waiting among them). It flows out
+    through the mouth at a nearly steady rate on the whole, in spurts within a check, so once
+    FUNNEL_SHARE_BEFORE_RATE of the beads have left, the beads left at the mean rate since the
+    flow reached the mouth (the last row at the full count) give the steps to the funnel's end,
+    and FUNNEL_REST_SHARE of the flow's steps those from there to rest. While the count has not
+    fallen over the last check (the flow has not reached the mouth, or an arch holds it), there
+    is no estimate. Once the funnel is empty, the rest is expected that share of the flow after
+    it, and past that the energy's decay gives it (PourEta)."""
 
     def __init__(self, variables: dict, max_steps: int):
         super().__init__(variables, max_steps, lambda row: float(row[IN_FUNNEL]) > 0)
-        self.rest_steps = math.ceil(FUNNEL_REST_TIME / float(variables["dt"]))
+        self.full = None             # (step, beads above the tip) of the last row before the flow
         self.counts = deque()        # (step, beads above the tip) over the last check
 
     def add_row(self):
         super().add_row()
         if self.flow_over:
             return
-        step = self.thermo.step
-        self.counts.append((step, float(self.thermo.row[IN_FUNNEL])))
+        step, count = self.thermo.step, float(self.thermo.row[IN_FUNNEL])
+        if self.full is None or count >= self.full[1]:
+            self.full = (step, count)
+        self.counts.append((step, count))
         # the lines of the last check, and the one before them
         while len(self.counts) > 1 and self.counts[1][0] <= step - self.until_rest.check_steps:
             self.counts.popleft()
@@ -200,11 +208,15 @@ class FunnelEta(PourEta):
     def remaining(self) -> Optional[float]:
         bound = max(0, self.max_steps - (self.thermo.step or 0))
         if self.flow_over:
-            expected = self.flow_end + self.rest_steps - self.thermo.step
+            rest_end = self.flow_end + FUNNEL_REST_SHARE * (self.flow_end - self.full[0])
+            expected = rest_end - self.thermo.step
             return min(expected, bound) if expected > 0 else super().remaining()
         if not self.counts:
             return None
         (first, before), (step, now) = self.counts[0], self.counts[-1]
-        if step - first < self.until_rest.check_steps or now >= before:
+        start, full = self.full
+        if (step - first < self.until_rest.check_steps or now >= before
+                or now > (1 - FUNNEL_SHARE_BEFORE_RATE) * full):
             return None
-        return min(now * (step - first) / (before - now) + self.rest_steps, bound)
+        to_empty = now * (step - start) / (full - now)
+        return min(to_empty + FUNNEL_REST_SHARE * (step + to_empty - start), bound)
