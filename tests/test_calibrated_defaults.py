@@ -1,7 +1,8 @@
 """heap's defaults follow the calibration of the chain length's group: single beads get the mu
 and the lab case they were calibrated on (the lift at D = 16 mm, H/D 4, 5 mm/s, mu = 0.272, as
-docs/validation/lab-calibration-M1 ran it), chains the uncalibrated mu = 0.3 on our pour; every
-given option overrides its part. Other commands keep mu = 0.3."""
+docs/validation/lab-calibration-M1 ran it), chains theirs (the lab's funnel, 3,360 beads fed 240
+at a time, mu = 0.105, as docs/validation/lab-calibration-M12 ran it); every given option
+overrides its part. Other commands keep mu = 0.3."""
 import json
 from pathlib import Path
 
@@ -10,9 +11,12 @@ import pytest
 
 from flexchain_tools.cli import build_parser, main
 from flexchain_tools.commands.heap import case_from_args, describe_case, with_calibrated_defaults
+from flexchain_tools.core.errors import UserError
 from flexchain_tools.model.heap_case import make_case
 
-STUDY = Path(__file__).resolve().parents[1] / "docs" / "validation" / "lab-calibration-M1"
+VALIDATION = Path(__file__).resolve().parents[1] / "docs" / "validation"
+STUDY = VALIDATION / "lab-calibration-M1"
+CHAINS_STUDY = VALIDATION / "lab-calibration-M12"
 
 
 def heap_case(*options):
@@ -71,9 +75,60 @@ def test_other_presets_keep_their_method_but_take_the_calibrated_mu():
     assert case == make_case(None, 1, 0.272, "quick")
 
 
-@pytest.mark.parametrize("m", [4, 12, 24])
-def test_chains_are_not_calibrated_yet_and_keep_the_pour_at_mu_0_3(m):
-    assert heap_case("-M", m) == make_case(None, m, 0.3, "default")
+def test_chains_of_12_default_to_the_fed_funnel_they_were_calibrated_on():
+    calibration = json.loads((CHAINS_STUDY / "calibration.json").read_text())
+    rows = pd.read_csv(CHAINS_STUDY / "results.csv")
+    study = rows[rows["row"] == "replica"]
+    case = heap_case()
+    assert calibration["chain_lengths"] == [12] and calibration["target_angles_deg"] == [41.0]
+    assert case.mu == round(calibration["mu"], 3) == 0.105
+    assert study["mu"].min() < case.mu < study["mu"].max()
+    for field, value in [("protocol", case.protocol), ("preset", case.preset.name),
+                         ("chain_length", case.chain_length), ("n_beads", case.n_beads),
+                         ("feed_beads", case.feed_beads), ("kn", case.preset.kn)]:
+        assert (study[field] == value).all(), field
+    assert case == make_case("funnel", 12, 0.105, "default", beads=3360, feed_beads=240)
+
+
+@pytest.mark.parametrize("m, beads, feed", [(4, 3360, 240), (24, 3360, 240), (2, 3360, 240),
+                                            (7, 3360, 238), (48, 3360, 240), (100, 3400, 200)])
+def test_other_chains_take_the_same_funnel_in_the_nearest_whole_chains(m, beads, feed):
+    assert heap_case("-M", m) == make_case("funnel", m, 0.105, "default", beads=beads,
+                                           feed_beads=feed)
+
+
+def test_a_given_fill_or_portion_overrides_the_calibrated_ones():
+    assert heap_case("--beads", 96) == make_case("funnel", 12, 0.105, "default", beads=96,
+                                                 feed_beads=96)
+    assert heap_case("--feed-beads", 480) == make_case("funnel", 12, 0.105, "default",
+                                                       beads=3360, feed_beads=480)
+    assert heap_case("--mu", 0.3) == make_case("funnel", 12, 0.3, "default", beads=3360,
+                                               feed_beads=240)
+
+
+@pytest.mark.parametrize("options, refused, protocol", [
+    (["-M", 12, "--aspect-ratio", 4], "--aspect-ratio", "lift"),
+    (["-M", 4, "--lift-speed", 0.01], "--lift-speed", "lift"),
+    (["-M", 24, "--tube-diameter", 16], "--tube-diameter", "lift"),
+    (["-M", 1, "--feed-beads", 240], "--feed-beads", "funnel"),
+])
+def test_an_option_of_the_other_method_is_refused_with_the_protocol_to_give(options, refused,
+                                                                            protocol):
+    with pytest.raises(UserError) as error:
+        heap_case(*options)
+    assert f"takes no {refused}; give --protocol {protocol} for it" in str(error.value)
+    given = heap_case(*options, "--protocol", protocol)
+    assert (given.protocol, given.mu) == (protocol, 0.272 if options[1] == 1 else 0.105)
+
+
+@pytest.mark.parametrize("options, protocol", [(["--protocol", "pour"], "pour"),
+                                               (["--base", "flat"], "pour"),
+                                               (["--protocol", "lift"], "lift"),
+                                               (["--preset", "quick"], None)])
+def test_another_method_or_preset_keeps_the_chains_mu(options, protocol):
+    assert heap_case("-M", 12, *options) == make_case(
+        protocol, 12, 0.105, "quick" if "quick" in options else "default",
+        base="flat" if "flat" in options else None)
 
 
 def test_sweeps_keep_mu_0_3():
@@ -90,8 +145,12 @@ def test_the_printed_case_names_method_tube_mass_and_mu():
         "mu = 0.3 (not the calibrated 0.272 of single beads); k_n = 30000 N/m; seed 1; "
         "1 rank(s)")
     assert describe_case(heap_case(), 2) == (
-        "case: pour (ours) through a wide funnel onto a rough disk; 9600 beads (315.7 g) of "
-        "M = 12; mu = 0.3 (not calibrated yet for chains); k_n = 1e4 N/m; seed 1; 2 rank(s)")
+        "case: the lab's funnel, a 15 mm mouth 2 cm above the heap, fed 240 beads at a time; "
+        "3360 beads (110.5 g) of M = 12; mu = 0.105 (calibrated for chains to the lab's 41 deg, "
+        "docs/validation/lab-calibration-M12); k_n = 1e4 N/m; seed 1; 2 rank(s)")
+    assert describe_case(heap_case("-M", 24), 2).endswith(
+        "3360 beads (110.5 g) of M = 24; mu = 0.105 (the chains' mu, calibrated on M = 12 to the "
+        "lab's 41 deg, docs/validation/lab-calibration-M12); k_n = 1e4 N/m; seed 1; 2 rank(s)")
 
 
 def test_prepare_only_prints_the_case_and_writes_the_calibrated_lift(tmp_path, capsys):

@@ -150,7 +150,8 @@ def test_the_schedule_comes_from_the_decks_variables():
     assert schedule.check_steps == math.ceil(0.01 / 8.1e-6) and schedule.rest_ke == 6.6e-11
     # single beads are calibrated against the lab's 33 deg: their heap is expected at it
     assert schedule.angle_deg == 33.0
-    assert lift_schedule(variables, chain_length=12).angle_deg == 35.0   # chains: no calibration
+    # chains were calibrated on the funnel: their lifted columns are expected at 35 deg
+    assert lift_schedule(variables, chain_length=12).angle_deg == 35.0
 
 
 def test_the_progress_line_gives_the_estimate_and_the_bound():

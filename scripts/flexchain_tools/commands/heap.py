@@ -7,8 +7,7 @@ from flexchain_tools.core.checkout import INPUTS
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.measure.overlap import describe_overlaps
 from flexchain_tools.measure.repose import PILE
-from flexchain_tools.model.calibrated import (UNCALIBRATED_MU, calibrated_case, default_mu,
-                                             describe_calibration, group_of)
+from flexchain_tools.model.calibrated import calibrated_case, describe_calibration
 from flexchain_tools.model.heap_case import (BASES, DEFAULT_PROTOCOL, FUNNEL_MOUTH_DIAMETER,
                                              FUNNEL_TIP_GAP, PROTOCOLS, case_name,
                                              container_radius, make_case)
@@ -27,6 +26,15 @@ GRID_OPTIONS = ("chain_length", "mu", "beads", "lift_speed", "kn", "aspect_ratio
                 "tube_diameter", "feed_beads")
 # A tube diameter below this many mm is taken for one given in metres by mistake.
 SMALLEST_TUBE_MM = 1.0
+# The options that only one method takes (argparse dest: flag): heap's calibrated default
+# refuses those of the other method.
+METHOD_ONLY_OPTIONS = {"lift": {"aspect_ratio": "--aspect-ratio",
+                                "tube_diameter": "--tube-diameter",
+                                "lift_speed": "--lift-speed"},
+                       "funnel": {"feed_beads": "--feed-beads"}}
+# The mu of the commands other than heap (the studies): a study names the mu it runs at, and
+# those of docs/validation that leave it out ran at this one.
+STUDY_MU = 0.3
 
 
 def add_case_options(parser, lists=(), without=(), calibrated=False):
@@ -47,12 +55,12 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
         option("mu", "--mu", type=float,
                help=f"friction coefficient mu_s = mu_r of beads and walls (default: the "
                     f"calibrated mu of the chain length's group, {calibrated_case(1).mu:g} "
-                    f"for single beads; {UNCALIBRATED_MU:g} for chains, not calibrated yet; "
+                    f"for single beads, {calibrated_case(2).mu:g} for chains; "
                     f"docs/validation.md)")
     else:
-        option("mu", "--mu", type=float, default=UNCALIBRATED_MU,
+        option("mu", "--mu", type=float, default=STUDY_MU,
                help=f"friction coefficient mu_s = mu_r of beads and walls (default "
-                    f"{UNCALIBRATED_MU:g})")
+                    f"{STUDY_MU:g})")
     if "protocol" not in without:
         parser.add_argument("--protocol", choices=PROTOCOLS,
                             help=f"pour: from a hopper through a wide funnel onto a finite "
@@ -65,7 +73,8 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
                                  f"lab-full is a lift"
                                  + (f"; with the default preset and no --base, the lab "
                                     f"case that the chain length's mu was calibrated on: "
-                                    f"{describe_calibration(calibrated_case(1))}"
+                                    f"{describe_calibration(calibrated_case(1))}; "
+                                    f"{describe_calibration(calibrated_case(2))}"
                                     if calibrated else "")
                                  + "); see docs/heaps.md")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
@@ -123,21 +132,34 @@ def case_from_args(args, **grid):
 def with_calibrated_defaults(args):
     """heap's args with the calibration of the chain length's group filled in: its mu unless
     --mu is given; on the default preset with neither --protocol nor --base, the lab case it was
-    calibrated on (protocol, tube, H/D, lift speed), each unless given. With both --beads and
-    --aspect-ratio the tube follows from them, so the calibration's tube is not set."""
+    calibrated on, each part unless given: for a lift the tube, H/D and lift speed (with both
+    --beads and --aspect-ratio the tube follows from them, so the calibration's is not set), for
+    the funnel the fill and its portions in whole chains."""
     values = vars(args).copy()
-    if values["mu"] is None:
-        values["mu"] = default_mu(args.chain_length)
     lab = calibrated_case(args.chain_length)
-    if (lab is not None and args.preset == "default" and args.protocol is None
-            and args.base is None):
-        values["protocol"] = lab.protocol
+    if values["mu"] is None:
+        values["mu"] = lab.mu
+    if args.preset != "default" or args.protocol is not None or args.base is not None:
+        return argparse.Namespace(**values)
+    values["protocol"] = lab.protocol
+    for protocol, options in METHOD_ONLY_OPTIONS.items():
+        given = [flag for name, flag in options.items() if values[name] is not None]
+        if given and protocol != lab.protocol:
+            raise UserError(f"{lab.group} default to the {lab.protocol} of their "
+                            f"calibration ({describe_calibration(lab)}), which takes no "
+                            f"{given[0]}; give --protocol {protocol} for it")
+    if lab.protocol == "lift":
         if values["lift_speed"] is None:
             values["lift_speed"] = lab.lift_speed
         if values["tube_diameter"] is None and None in (args.beads, args.aspect_ratio):
             values["tube_diameter"] = 1e3 * lab.tube_diameter
         if values["aspect_ratio"] is None and values["beads"] is None:
             values["aspect_ratio"] = lab.aspect_ratio
+    else:
+        if values["beads"] is None:
+            values["beads"] = lab.beads_for(args.chain_length)
+        if values["feed_beads"] is None:
+            values["feed_beads"] = lab.feed_beads_for(args.chain_length, values["beads"])
     return argparse.Namespace(**values)
 
 
@@ -276,13 +298,14 @@ def describe_case(case, nprocs) -> str:
     else:
         method = f"pour (ours) through a wide funnel onto a {case.base} disk"
     lab = calibrated_case(case.chain_length)
-    if lab is None:
-        status = f"not calibrated yet for {group_of(case.chain_length)}"
-    elif case.mu == lab.mu:
+    if case.mu != lab.mu:
+        status = f"not the calibrated {lab.mu:g} of {lab.group}"
+    elif case.chain_length == lab.chain_length:
         status = (f"calibrated for {lab.group} to the lab's {lab.target_angle_deg:g} deg, "
                   f"docs/validation/{lab.study}")
     else:
-        status = f"not the calibrated {lab.mu:g} of {lab.group}"
+        status = (f"the {lab.group}' mu, calibrated on M = {lab.chain_length} to the lab's "
+                  f"{lab.target_angle_deg:g} deg, docs/validation/{lab.study}")
     stiffness = _power_of_ten(case.preset.kn)
     return (f"case: {method}; {case.n_beads} beads ({1e3 * case.bead_mass:.1f} g) of M = "
             f"{case.chain_length}; mu = {case.mu:g} ({status}); k_n = {stiffness} N/m; "

@@ -9,7 +9,8 @@ The estimate follows what the deck does:
   diameters above the highest bead (c_zmax). A column that collapses as the tube rises drains
   into a heap that the tube clears at that heap's height; until the tube has risen that far,
   the end height is taken as that of a cone of the column's volume at `angle_deg` (the lab's
-  angle where the chain length's group is calibrated, so 33 deg for single beads; else 35 deg),
+  angle where the chain length's group was calibrated on the lift, so 33 deg for single beads;
+  else 35 deg),
   h = (3 R^2 H tan^2(angle))^(1/3) (R the tube's radius, H the settled column's height), or
   the highest bead if that is lower. A column of chains stands in the tube until its exposed
   foot gives way: the whole column then falls into a heap below the tube's bottom, and the lift
@@ -34,8 +35,9 @@ from flexchain_tools.running.rest_eta import RestEstimate, ThermoLines, rest_che
 
 # The lift's phases in the order of the deck (inputs/in.heap_lift).
 SETTLE_PHASES = ("setup", "settle", "relax")
-# The expected heap's angle where the group has no calibrated case (no lab angle to expect).
-UNCALIBRATED_ANGLE_DEG = 35.0
+# The expected heap's angle where the group was not calibrated on the lift (the chains were, on
+# the funnel: their lifted columns stand and fall rather than drain into the lab's cone).
+DEFAULT_CONE_ANGLE_DEG = 35.0
 # The tube's rise, in tube diameters, at which a column of chains gave way grows with the
 # column's aspect ratio: the columns of M = 12 in the 16 mm tube at mu = 0.3 ended their lift
 # 66 mm up (4.1 D) at H/D 10 (40 mm/s) and 20 (20 mm/s), 76-78 mm (4.8 D) at H/D 40 and 110 mm
@@ -64,7 +66,7 @@ class LiftSchedule:
     check_steps: int          # steps of one rest check
     max_rest_steps: int
     rest_ke: float            # J per bead, the rest threshold
-    angle_deg: float = UNCALIBRATED_ANGLE_DEG   # the cone the column is expected to form
+    angle_deg: float = DEFAULT_CONE_ANGLE_DEG   # the cone the column is expected to form
     chain_length: int = 1     # M: a column of chains stands until its foot gives way
 
     def cone_height(self, column_height) -> float:
@@ -109,7 +111,8 @@ def lift_schedule(variables: dict, chain_length: int = 1) -> LiftSchedule:
         max_settle_steps=math.ceil(number["max_settle_time"] / settle_dt),
         check_steps=check_steps, max_rest_steps=math.ceil(number["max_rest_time"] / dt),
         rest_ke=rest_ke, chain_length=chain_length,
-        angle_deg=(calibration.target_angle_deg if calibration else UNCALIBRATED_ANGLE_DEG))
+        angle_deg=(calibration.target_angle_deg if calibration.protocol == "lift"
+                   else DEFAULT_CONE_ANGLE_DEG))
 
 
 class LiftEta:
