@@ -8,8 +8,9 @@ import pytest
 
 from flexchain_tools.running.deck_runner import Progress, steps_estimate
 from flexchain_tools.running.lift_eta import LiftEta
-from flexchain_tools.running.rest_eta import (FUNNEL_REST_SHARE, FUNNEL_SHARE_BEFORE_RATE,
-                                               PourEta, RestEstimate, rest_check)
+from flexchain_tools.running.rest_eta import (FUNNEL_REST_SHARE, FUNNEL_REST_TIME_MIN,
+                                               FUNNEL_SHARE_BEFORE_RATE, PourEta,
+                                               RestEstimate, rest_check)
 
 CHECK = 1000                 # steps of a rest check
 REST_KE = 1e-10              # J per bead
@@ -124,7 +125,7 @@ def draining(step, full=100, start=4000, empty=20200):
     return full if step <= start else max(0.0, full * (empty - step) / (empty - start))
 
 
-def test_an_empty_funnel_rests_a_share_of_its_flow_after_it_then_by_the_decay_a_jam_has_none():
+def test_an_empty_funnel_rests_the_floor_after_a_short_flow_then_by_the_decay_a_jam_none():
     eta = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
     jammed = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
     eta.feed(FUNNEL_HEADER)
@@ -132,14 +133,26 @@ def test_an_empty_funnel_rests_a_share_of_its_flow_after_it_then_by_the_decay_a_
     for step in range(0, 24001, THERMO):                 # empty from 20,200 on
         eta.feed(funnel_line(step, draining(step)))
         jammed.feed(funnel_line(step, max(3.0, draining(step))))  # an arch holds the last 3
-    # the flow ran from the last full row (4,000) to the funnel's emptying (20,200)
-    rest_end = 20200 + FUNNEL_REST_SHARE * (20200 - 4000)
-    assert eta.remaining() == pytest.approx(rest_end - 24000)
+    # the flow ran from the last full row (4,000) to the funnel's emptying (20,200): a share of
+    # it is less than the floor, at dt = 1e-5 s
+    floor = FUNNEL_REST_TIME_MIN / 1e-5
+    assert FUNNEL_REST_SHARE * (20200 - 4000) < floor
+    assert eta.remaining() == pytest.approx(20200 + floor - 24000)
     assert jammed.remaining() is None
     for step in range(24200, 40001, THERMO):             # past the expected rest
         eta.feed(funnel_line(step, 0))
-    assert rest_end < 40000
+    assert 20200 + floor < 40000
     assert eta.remaining() == pytest.approx(AT_THRESHOLD - 40000 + CHECK)
+
+
+def test_an_empty_funnel_rests_a_share_of_a_long_flow_after_it():
+    eta = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
+    eta.feed(FUNNEL_HEADER)
+    for step in range(0, 100001, THERMO):                # empty from 96,200 on
+        eta.feed(funnel_line(step, draining(step, empty=96200)))
+    share = FUNNEL_REST_SHARE * (96200 - 4000)
+    assert share > FUNNEL_REST_TIME_MIN / 1e-5
+    assert eta.remaining() == pytest.approx(96200 + share - 100000)
 
 
 def spurts(step):
@@ -162,8 +175,9 @@ def test_while_the_funnel_drains_its_beads_left_at_the_flows_mean_rate_give_its_
         eta.feed(funnel_line(step, spurts(step)))
     left = spurts(30000)
     to_empty = left * (30000 - 5000) / (3200 - left)     # at the mean rate since step 5,000
-    assert eta.remaining() == pytest.approx(
-        to_empty + FUNNEL_REST_SHARE * (30000 + to_empty - 5000))
+    flow = 30000 + to_empty - 5000
+    assert FUNNEL_REST_SHARE * flow > FUNNEL_REST_TIME_MIN / 1e-5
+    assert eta.remaining() == pytest.approx(to_empty + FUNNEL_REST_SHARE * flow)
     last_checks_rate = (spurts(28800) - left) / 1200
     assert last_checks_rate != pytest.approx((3200 - left) / 25000, rel=0.1)
     assert steps_estimate("funnel", VARIABLES, 1, 30000).remaining() is None

@@ -193,7 +193,8 @@ def test_the_sbatch_job_runs_a_quick_heap_on_two_tasks(slurm, liggghts_binary):
     # submitted again, the job finds the complete run and only prints its result
     again = slurm.run(["sbatch", "--parsable", "--wait", "-n", "2", "--chdir", str(job_dir),
                        "--output", str(job_dir / "again-%j.out"),
-                       f"--export=ALL,PRESET=quick,RUN_DIR={run_dir},FLEXCHAIN_REPO={REPO_ROOT}",
+                       f"--export=ALL,PRESET=quick,MU=0.3,RUN_DIR={run_dir},"
+                       f"FLEXCHAIN_REPO={REPO_ROOT}",
                        str(REPO_ROOT / "inputs" / "slurm" / "heap.sbatch")])
     again_id = again.stdout.strip().split(";")[0]
     assert job_fields(slurm, again_id)["JobState"] == "COMPLETED"

@@ -10,8 +10,10 @@
 # Environment variables (all optional; the defaults are those of `flexchain heap`):
 #   PRESET          quick | default | paper | lab-full            (default default)
 #   CHAIN_LENGTH    beads per chain M                             (default 12)
-#   MU              friction coefficient mu_s = mu_r              (default 0.3)
-#   PROTOCOL        pour | lift | funnel                 (default pour, or the preset's)
+#   MU              friction coefficient mu_s = mu_r     (default heap's: the calibrated mu of
+#                   the chain length's group)
+#   PROTOCOL        pour | lift | funnel                 (default heap's: the case the mu was
+#                   calibrated on, or the preset's protocol)
 #   SEED            seed of the chain builder                     (default 1)
 #   KN              contact stiffness k_n (N/m) instead of the preset's
 #   PROCESSORS      processor grids, as heap --processors: "PXxPYxPZ" or, for the lift, per
@@ -37,8 +39,8 @@ if [ -n "${TASK_FILE:-}" ]; then
   [ -n "$line" ] || { echo "no line $((SLURM_ARRAY_TASK_ID + 1)) in $TASK_FILE" >&2; exit 1; }
   eval "options=($line)"       # written with Python's shlex.join
 else
-  options=(--preset "${PRESET:-default}" --chain-length "${CHAIN_LENGTH:-12}" --mu "${MU:-0.3}"
-           --seed "${SEED:-1}")
+  options=(--preset "${PRESET:-default}" --chain-length "${CHAIN_LENGTH:-12}" --seed "${SEED:-1}")
+  if [ -n "${MU:-}" ]; then options+=(--mu "$MU"); fi
   if [ -n "${PROTOCOL:-}" ]; then options+=(--protocol "$PROTOCOL"); fi
   if [ -n "${KN:-}" ]; then options+=(--kn "$KN"); fi
   # shellcheck disable=SC2206  # one option value per grid

@@ -167,11 +167,14 @@ def pour_eta(variables: dict, max_steps: int, funnel_bottom: float) -> PourEta:
     return PourEta(variables, max_steps, lambda row: float(row[ZMAX]) >= funnel_bottom)
 
 
-# The time from the funnel's emptying to rest, as a share of the flow's time (from the flow
-# reaching the mouth to the funnel empty): 0.15-0.91 over the 29 fed funnels of 3,360 chain beads
+# The time from the funnel's emptying to rest: a share of the flow's time (from the flow reaching
+# the mouth to the funnel empty), at least a floor. Over the 29 fed funnels of 3,360 chain beads
 # and 1,657 single beads in docs/validation (lab-calibration-M12, lab-funnel-fed,
-# lab-funnel-predictions); the rule takes 0.35, near their median (docs/heaps.md, "Progress").
+# lab-funnel-predictions) the share was 0.15-0.91, median 0.35; small funnels rest in about the
+# floor whatever their flow (0.16 and 0.22 s for 800 single beads and 720 beads of M = 12;
+# docs/heaps.md, "Progress").
 FUNNEL_REST_SHARE = 0.35
+FUNNEL_REST_TIME_MIN = 0.15      # s
 # The first beads out drain faster than the rest (a fed funnel's first portion by a quarter):
 # the flow's mean rate counts once this share of the beads above the tip has left.
 FUNNEL_SHARE_BEFORE_RATE = 0.25
@@ -183,13 +186,14 @@ class FunnelEta(PourEta):
     through the mouth at a nearly steady rate on the whole, in spurts within a check, so once
     FUNNEL_SHARE_BEFORE_RATE of the beads have left, the beads left at the mean rate since the
     flow reached the mouth (the last row at the full count) give the steps to the funnel's end,
-    and FUNNEL_REST_SHARE of the flow's steps those from there to rest. While the count has not
-    fallen over the last check (the flow has not reached the mouth, or an arch holds it), there
-    is no estimate. Once the funnel is empty, the rest is expected that share of the flow after
-    it, and past that the energy's decay gives it (PourEta)."""
+    and rest_steps those from there to rest. While the count has not fallen over the last check
+    (the flow has not reached the mouth, or an arch holds it), there is no estimate. Once the
+    funnel is empty, the rest is expected rest_steps after it, and past that the energy's decay
+    gives it (PourEta)."""
 
     def __init__(self, variables: dict, max_steps: int):
         super().__init__(variables, max_steps, lambda row: float(row[IN_FUNNEL]) > 0)
+        self.least_rest_steps = FUNNEL_REST_TIME_MIN / float(variables["dt"])
         self.full = None             # (step, beads above the tip) of the last row before the flow
         self.counts = deque()        # (step, beads above the tip) over the last check
 
@@ -208,8 +212,8 @@ class FunnelEta(PourEta):
     def remaining(self) -> Optional[float]:
         bound = max(0, self.max_steps - (self.thermo.step or 0))
         if self.flow_over:
-            rest_end = self.flow_end + FUNNEL_REST_SHARE * (self.flow_end - self.full[0])
-            expected = rest_end - self.thermo.step
+            expected = (self.flow_end + self.rest_steps(self.flow_end - self.full[0])
+                        - self.thermo.step)
             return min(expected, bound) if expected > 0 else super().remaining()
         if not self.counts:
             return None
@@ -219,4 +223,8 @@ class FunnelEta(PourEta):
                 or now > (1 - FUNNEL_SHARE_BEFORE_RATE) * full):
             return None
         to_empty = now * (step - start) / (full - now)
-        return min(to_empty + FUNNEL_REST_SHARE * (step + to_empty - start), bound)
+        return min(to_empty + self.rest_steps(step + to_empty - start), bound)
+
+    def rest_steps(self, flow_steps) -> float:
+        """The steps from the funnel's emptying to rest expected after a flow of `flow_steps`."""
+        return max(self.least_rest_steps, FUNNEL_REST_SHARE * flow_steps)
