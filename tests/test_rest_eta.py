@@ -145,6 +145,14 @@ def test_an_empty_funnel_rests_the_floor_after_a_short_flow_then_by_the_decay_a_
     assert eta.remaining() == pytest.approx(AT_THRESHOLD - 40000 + CHECK)
 
 
+def test_a_funnel_resumed_once_empty_expects_the_floor_from_its_first_line():
+    eta = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
+    eta.feed(FUNNEL_HEADER)
+    for step in range(30000, 31001, THERMO):
+        eta.feed(funnel_line(step, 0))
+    assert eta.remaining() == pytest.approx(30000 + FUNNEL_REST_TIME_MIN / 1e-5 - 31000)
+
+
 def test_an_empty_funnel_rests_a_share_of_a_long_flow_after_it():
     eta = steps_estimate("funnel", VARIABLES, 12, 10 ** 6)
     eta.feed(FUNNEL_HEADER)

@@ -198,12 +198,12 @@ class FunnelEta(PourEta):
         self.counts = deque()        # (step, beads above the tip) over the last check
 
     def add_row(self):
+        step, count = self.thermo.step, float(self.thermo.row[IN_FUNNEL])
+        if self.full is None or (not self.flow_over and count >= self.full[1]):
+            self.full = (step, count)    # the first row too: a run resumed once it was empty
         super().add_row()
         if self.flow_over:
             return
-        step, count = self.thermo.step, float(self.thermo.row[IN_FUNNEL])
-        if self.full is None or count >= self.full[1]:
-            self.full = (step, count)
         self.counts.append((step, count))
         # the lines of the last check, and the one before them
         while len(self.counts) > 1 and self.counts[1][0] <= step - self.until_rest.check_steps:
