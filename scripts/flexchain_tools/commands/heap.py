@@ -78,8 +78,9 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
                                     if calibrated else "")
                                  + "); see docs/heaps.md")
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
-                        help="quick (720 beads at 1e5 N/m), default (4,800 beads, 9,600 at "
-                             "M = 12, at 1e4 N/m), paper (40,000 beads at the model's 1e6 N/m, "
+                        help="quick (720 beads at 1e5 N/m), default (1e4 N/m; heap without "
+                             "--protocol: the lab case the chain length's mu was calibrated "
+                             "on; the pour: 4,800 beads, 9,600 at M = 12), paper (40,000 beads at the model's 1e6 N/m, "
                              "for a cluster), lab-full (the lab's experiment: a lift of 34,000 "
                              "beads in its 16 mm cylinder at 1 mm/s, for a cluster, "
                              "docs/cluster.md); see docs/heaps.md")
