@@ -25,8 +25,8 @@ from flexchain_tools.running.run_log import thermo_tables
 
 # A few hundred beads, quick preset, at 1e4 N/m (the default preset's stiffness and its time
 # step, three times fewer steps than the quick preset's 1e5 N/m): about 0.45 s of flow and rest.
-CASE = ["--protocol", "funnel", "--preset", "quick", "--chain-length", 12, "--beads", 720,
-        "--kn", 1e4, "--np", 2]
+CASE = ["--protocol", "funnel", "--preset", "quick", "--chain-length", 12, "--mu", 0.3,
+        "--beads", 720, "--kn", 1e4, "--np", 2]
 D0 = 0.002
 
 

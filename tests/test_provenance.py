@@ -151,7 +151,7 @@ def test_a_checkout_without_git_has_no_commit(checkout, tmp_path):
 @pytest.fixture(scope="module")
 def prepared_once(tmp_path_factory):
     out = tmp_path_factory.mktemp("prepared") / "run"
-    assert main(["heap", "--protocol", "lift", "--preset", "quick", "--prepare-only",
+    assert main(["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--prepare-only",
                  "--out", str(out)]) == 0
     return out
 
@@ -198,7 +198,7 @@ def test_resume_of_a_folder_another_version_prepared_is_refused(prepared, capsys
     own = own_code(prepared)
     set_code(prepared / "case.json", code)
     monkeypatch.setattr(heap, "run_deck", lambda *args: pytest.fail("LIGGGHTS was started"))
-    args = ["heap", "--protocol", "lift", "--preset", "quick", "--out", str(prepared),
+    args = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--out", str(prepared),
             "--resume"]
     assert main(args) == 2
     error = capsys.readouterr().err
@@ -217,7 +217,7 @@ def test_resume_follows_the_decks_that_the_run_reads(prepared, capsys, monkeypat
     monkeypatch.setattr(heap, "run_deck", lambda *args: pytest.fail("LIGGGHTS was started"))
     recorded = own_code(prepared)
     set_code(prepared / "case.json", {**recorded, "run_identity": "1" * 16})
-    args = ["heap", "--protocol", "lift", "--preset", "quick", "--out", str(prepared),
+    args = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--out", str(prepared),
             "--resume"]
     assert main(args) == 2
     assert "was prepared by another code version (run identity 1111111111111111" in \
@@ -229,7 +229,7 @@ def test_resume_of_a_heap_another_version_made_is_refused(prepared, capsys):
     summary = {"status": "complete", "outputs": {}, "code": OTHER,
                "inputs": {**stored["case"], "variables": stored["prepared"]["variables"]}}
     (prepared / "summary.json").write_text(json.dumps(summary))
-    args = ["heap", "--protocol", "lift", "--preset", "quick", "--out", str(prepared),
+    args = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--out", str(prepared),
             "--resume"]
     assert main(args) == 2
     assert "was made by another code version (run identity 0123456789abcdef" in \

@@ -322,8 +322,8 @@ def test_array_tasks_are_followed_and_a_failed_one_is_reported_and_submitted_aga
 def test_a_heap_runs_as_a_job_array_with_its_processor_grids(fake_tasks, tmp_path, capsys):
     from flexchain_tools.cli import main
     out = tmp_path / "heap"
-    command = ["heap", "--protocol", "lift", "--preset", "quick", "--replicas", "2", "--np", "1",
-               "--processors", "1x1x1", "--slurm", "--out", str(out)]
+    command = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--replicas",
+               "2", "--np", "1", "--processors", "1x1x1", "--slurm", "--out", str(out)]
     assert main(command) == 0
     assert "submitted 2 heap(s) as SLURM job array" in capsys.readouterr().out
     tasks = (out / "slurm" / "array-1.tasks").read_text().splitlines()
