@@ -80,10 +80,10 @@ def add_case_options(parser, lists=(), without=(), calibrated=False):
     parser.add_argument("--preset", choices=sorted(PRESETS), default="default",
                         help="quick (720 beads at 1e5 N/m), default (1e4 N/m; heap without "
                              "--protocol: the lab case the chain length's mu was calibrated "
-                             "on; the pour: 4,800 beads, 9,600 at M = 12), paper (40,000 beads at the model's 1e6 N/m, "
-                             "for a cluster), lab-full (the lab's experiment: a lift of 34,000 "
-                             "beads in its 16 mm cylinder at 1 mm/s, for a cluster, "
-                             "docs/cluster.md); see docs/heaps.md")
+                             "on; the pour: 4,800 beads, 9,600 at M = 12), paper (40,000 "
+                             "beads at the model's 1e6 N/m, for a cluster), lab-full (the "
+                             "lab's experiment: a lift of 34,000 beads in its 16 mm cylinder "
+                             "at 1 mm/s, for a cluster, docs/cluster.md); see docs/heaps.md")
     option("beads", "--beads", type=int, metavar="N",
            help="number of beads instead of the preset's: a whole number of chains, a "
                 "multiple of M")
