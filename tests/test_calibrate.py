@@ -2,6 +2,7 @@
 out of reach, several chain lengths), and the command on the sweep machinery with fake heaps."""
 import json
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pandas as pd
@@ -10,7 +11,7 @@ import pytest
 from flexchain_tools.cli import main
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.studies import replicas
-from flexchain_tools.studies.calibrate import Estimate, calibrate
+from flexchain_tools.studies.calibrate import Estimate, calibrate, heap_line, least_squares_mu
 from study_fakes import FakeHeaps
 
 
@@ -31,12 +32,44 @@ def linear(m, mu):
     return 20.0 + 30.0 * mu
 
 
-def test_a_linear_response_is_solved_with_its_uncertainty_from_the_slope():
+def heaps_of(result, index=0):
+    """(mu, angle) of single heaps that reproduce each evaluation of the result's line: as many
+    as its piles, with its mean and its SD exactly."""
+    mus, angles = [], []
+    for evaluation in result["evaluations"]:
+        if evaluation["mu"] not in result["line_mus"]:
+            continue
+        e = evaluation["chain_lengths"][index]
+        pattern = np.arange(e["n_piles"]) - (e["n_piles"] - 1) / 2
+        pattern /= pattern.std(ddof=1)
+        sd = e["sem_deg"] * math.sqrt(e["n_piles"])
+        mus += [evaluation["mu"]] * e["n_piles"]
+        angles += list(e["mean_deg"] + sd * pattern)
+    return np.array(mus), np.array(angles)
+
+
+def line_mu(mus, angles, target):
+    """mu where the least-squares line through the heaps meets `target`, and its standard error
+    (the line's at that mu over the slope), by numpy's fit and its covariance."""
+    (slope, intercept), cov = np.polyfit(mus, angles, 1, cov=True)
+    mu = (target - intercept) / slope
+    line_sem = math.sqrt(cov[1, 1] + mu**2 * cov[0, 0] + 2 * mu * cov[0, 1])
+    return mu, line_sem / abs(slope)
+
+
+def test_a_linear_response_is_solved_with_its_uncertainty_from_the_line_through_its_heaps():
     evaluate = stub(linear)
     result = calibrate(evaluate, [1], [26.0])
     assert result["status"] == "converged"
     assert result["mu"] == pytest.approx(0.2, abs=1e-3)             # (26 - 20) / 30
-    assert result["mu_uncertainty"] == pytest.approx(0.5 / 30, rel=1e-6)
+    # the line runs through all three evaluations' 9 heaps: the bracket's ends and the point
+    # that converged
+    assert result["line_mus"] == [e["mu"] for e in result["evaluations"]]
+    mu, uncertainty = line_mu(*heaps_of(result), 26.0)
+    assert result["mu"] == pytest.approx(mu, rel=1e-9)
+    assert result["mu_uncertainty"] == pytest.approx(uncertainty, rel=1e-9)
+    assert result["lines"]["1"]["n_heaps"] == 9
+    assert result["lines"]["1"]["slope_deg"] == pytest.approx(30.0)
     assert evaluate.calls[:2] == [0.05, 1.0] and result["n_evaluations"] == 3
     assert result["n_runs"] == 3 * 3
     assert [e["mu"] for e in result["evaluations"]] == sorted(evaluate.calls)
@@ -83,15 +116,62 @@ def test_several_chain_lengths_share_one_mu_by_weighted_least_squares():
         return [Estimate(m, offsets[m] + 20.0 * mu, sems[m], 3, 3) for m in (4, 12, 24)]
     targets = [38.0, 44.0, 47.0]            # exact mu: 0.4, 0.5, 0.55
     result = calibrate(evaluate, [4, 12, 24], targets)
-    # the weighted least-squares mu, computed directly: minimise sum w (a + 20 mu - t)^2
-    w = np.array([1 / sems[m] ** 2 for m in (4, 12, 24)])
-    exact = np.array([(t - offsets[m]) / 20.0 for t, m in zip(targets, (4, 12, 24))])
+    # the weighted least-squares mu, computed directly: minimise sum w (a + 20 mu - t)^2 with w
+    # one over the square of each length's own mu uncertainty times the slope
+    own = [line_mu(*heaps_of(result, i), t) for i, t in enumerate(targets)]
+    w = np.array([1 / (20.0 * uncertainty) ** 2 for _, uncertainty in own])
+    exact = np.array([mu for mu, _ in own])
+    assert exact == pytest.approx([0.4, 0.5, 0.55])
     expected = float(w @ exact / w.sum())
     assert result["status"] in ("converged", "resolution")
     assert result["mu"] == pytest.approx(expected, abs=1e-6)
     assert result["mu_uncertainty"] == pytest.approx(1 / math.sqrt((w * 400).sum()), rel=1e-6)
     residuals = result["residuals_at_mu_deg"]
     assert residuals["4"] == pytest.approx(offsets[4] + 20 * expected - 38.0)
+
+
+def test_each_evaluation_takes_its_uncertainty_from_the_sd_pooled_over_all():
+    """Replicas that happen to agree at one mu do not make its mean look exact: the standard
+    error of every evaluation is the SD pooled over the evaluations of its chain length (by
+    degrees of freedom) over the root of its pile count, updated as evaluations come in."""
+    sds = {0.05: 6.0, 1.0: 4.0}
+
+    def evaluate(mu):
+        n = 4 if mu in sds else 6
+        return [Estimate(12, 20.0 + 30.0 * mu, sds.get(mu, 0.5) / math.sqrt(n), n, n)]
+    result = calibrate(evaluate, [12], [35.5])
+    n = {e["mu"]: e["chain_lengths"][0]["n_piles"] for e in result["evaluations"]}
+    sd = {e["mu"]: e["chain_lengths"][0]["sem_deg"] * math.sqrt(n[e["mu"]])
+          for e in result["evaluations"]}
+    pooled = math.sqrt(sum((n[mu] - 1) * sd[mu] ** 2 for mu in n) / sum(k - 1 for k in n.values()))
+    assert result["pooled_sd_deg"]["12"] == pytest.approx(pooled)
+    assert len(n) >= 3 and pooled > 2.0
+    for e in result["evaluations"]:
+        assert e["uncertainty_deg"] == pytest.approx(pooled / math.sqrt(n[e["mu"]]))
+    # the inner evaluation's own SD, 0.5 deg, would have put 35.5 outside its 0.2 deg; the
+    # pooled one holds it within
+    assert result["status"] == "converged"
+
+
+def test_the_line_counts_the_heaps_scatter_about_it_not_only_within_each_evaluation():
+    """Means that bend away from the line widen its residual SD, and so mu's uncertainty,
+    beyond the replicas' own scatter: the line is that of single heaps (numpy's fit over heaps
+    with each evaluation's count, mean and SD gives the same)."""
+    def points(means):
+        return [{"mu": mu, "estimates": [Estimate(12, mean, 1.0 / math.sqrt(4), 4, 4)]}
+                for mu, mean in zip((0.1, 0.12, 0.16), means)]
+    straight = points((38.0, 40.0, 44.0))
+    bent = points((38.0, 43.0, 44.0))
+    for evaluations, scatter in ((straight, 1.0), (bent, None)):
+        mu, uncertainty, _, (line,) = least_squares_mu(evaluations, [41.0])
+        result = {"line_mus": [0.1, 0.12, 0.16],
+                  "evaluations": [{"mu": p["mu"], "chain_lengths": [asdict(p["estimates"][0])]}
+                                  for p in evaluations]}
+        assert (mu, uncertainty) == pytest.approx(line_mu(*heaps_of(result), 41.0), rel=1e-9)
+        assert line.n_heaps == 12
+        if scatter:                      # on the line: only the replicas' SD, 9 of 10 dof
+            assert line.residual_sd_deg == pytest.approx(math.sqrt(9 / 10) * scatter)
+    assert heap_line(bent, 0).residual_sd_deg > 1.5 * heap_line(straight, 0).residual_sd_deg
 
 
 def test_an_end_without_piles_moves_halfway_in_until_its_heaps_are_piles():

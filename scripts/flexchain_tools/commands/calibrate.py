@@ -16,9 +16,11 @@ from flexchain_tools.studies.sweep import run_sweep, write_results
 DESCRIPTION = """\
 Calibrate mu = mu_s = mu_r by the procedure of the model's source (section 5): find the friction
 coefficient at which the heaps' angle of repose, measured with replicas, matches the target
-angle of each chain length; with several chain lengths, one mu for all by least squares weighted
-by the standard errors. It brackets mu on --mu-range and refines it by regula falsi on the
-measured angle until the target lies within the uncertainty (see docs/validation.md). Each
+angle of each chain length. It brackets mu on --mu-range and refines it by regula falsi on the
+measured angle until the target lies within the standard error, each evaluation's taken from the
+replicas' SD pooled over all evaluations of its chain length. mu and its uncertainty come from a
+least-squares line through every heap of the final bracket; with several chain lengths, one mu
+for all, weighted by each line's standard error (see docs/validation.md). Each
 evaluation is a sweep case per chain length with --replicas seeds in --out: a second call with
 the same options continues where the first stopped. Writes calibration.json (mu, its
 uncertainty, every evaluation), calibration.png, results.csv and command.txt into --out.

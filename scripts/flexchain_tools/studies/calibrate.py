@@ -7,8 +7,12 @@ evaluation is one sweep case per chain length, with replicas, in the calibration
 test replaces by a stub.
 
 For one chain length the residual is r(mu) = mean angle - target, with the standard error s of
-the mean over the pile replicas. For several, one mu serves them all: r is the mean of the
-residuals weighted by w_i = 1/s_i^2, and its uncertainty 1/sqrt(sum w_i).
+the mean over the pile replicas. That s is the SD pooled over every evaluation of the chain
+length (the replicas' variances weighted by their degrees of freedom) over sqrt(piles): the SD of
+a few replicas is itself uncertain by some 40%, and a single evaluation's small SD must not make
+its mean look exact. The pooled SD is recomputed as evaluations come in. For several chain
+lengths, one mu serves them all: r is the mean of the residuals weighted by w_i = 1/s_i^2, and
+its uncertainty 1/sqrt(sum w_i).
 1. Bracket: r at both ends of the range. An end whose heaps are no piles (free beads spread into
    a layer at low mu) moves halfway towards the other end until they are. Both above zero (or
    both below) beyond the uncertainty: the target is out of reach; the reachable angles are
@@ -17,9 +21,12 @@ residuals weighted by w_i = 1/s_i^2, and its uncertainty 1/sqrt(sum w_i).
    halved, so that a curved r(mu) does not stall one end) until |r| <= its uncertainty at the
    new point ("converged"), or the bracket's angle change is within twice the uncertainty
    ("resolution": the noise cannot tell the points apart), or max_evaluations.
-3. Result: in the final bracket each chain length's angle is fitted by a line a_i + b_i mu
-   (weights 1/s^2); the least-squares mu minimises sum w_i (a_i + b_i mu - t_i)^2, and its
-   uncertainty is 1/sqrt(sum w_i b_i^2) (for one chain length: s / b, from the local slope).
+3. Result: each chain length's angle is fitted by a line a_i + b_i mu through every heap of the
+   evaluations in the final bracket (its ends included; ordinary least squares over the single
+   heaps, computed from each evaluation's pile count, mean and SD). Its residual SD (within the
+   evaluations and about the line) gives the line's standard error V_i at mu. The least-squares
+   mu minimises sum w_i (a_i + b_i mu - t_i)^2 with w_i = 1/V_i, and its uncertainty is
+   1/sqrt(sum w_i b_i^2) (for one chain length: the line's standard error at mu over its slope).
 """
 import math
 from dataclasses import asdict, dataclass
@@ -30,6 +37,7 @@ import numpy as np
 MU_RANGE = (0.05, 1.0)
 MAX_EVALUATIONS = 10
 MU_DIGITS = 3        # mu is rounded to this many significant digits: folder names, repeats
+SD_FLOOR = 1e-3      # deg: replicas that agree exactly (a stub) still get a finite weight
 
 
 @dataclass(frozen=True)
@@ -40,6 +48,11 @@ class Estimate:
     sem_deg: Optional[float]       # standard error of that mean (>= 2 piles)
     n_piles: int
     n_replicas: int
+
+    @property
+    def sd_deg(self) -> Optional[float]:
+        """The SD of the pile replicas' angles (from the standard error)."""
+        return None if self.sem_deg is None else self.sem_deg * math.sqrt(self.n_piles)
 
 
 def round_mu(mu: float) -> float:
@@ -63,17 +76,35 @@ class Calibration:
                 raise ValueError(f"the evaluation of mu = {mu} gave chain lengths "
                                  f"{[e.chain_length for e in estimates]}, "
                                  f"not {self.chain_lengths}")
-            self.points[mu] = {"mu": mu, "estimates": estimates,
-                               **self._residual(estimates)}
+            self.points[mu] = {"mu": mu, "estimates": estimates}
+            self._update_residuals()
         return self.points[mu]
 
-    def _residual(self, estimates) -> dict:
-        if any(e.sem_deg is None for e in estimates):
-            return {"residual_deg": None, "uncertainty_deg": None}
-        weights = np.array([1 / max(e.sem_deg, 1e-3) ** 2 for e in estimates])
-        residuals = np.array([e.mean_deg - t for e, t in zip(estimates, self.targets)])
-        return {"residual_deg": float(weights @ residuals / weights.sum()),
-                "uncertainty_deg": float(1 / math.sqrt(weights.sum()))}
+    def pooled_sd(self, index: int) -> Optional[float]:
+        """The angle's SD pooled over the evaluations of chain length number `index` that have
+        one (>= 2 piles); None if none has."""
+        estimates = [p["estimates"][index] for p in self.points.values()
+                     if p["estimates"][index].sem_deg is not None]
+        dof = sum(e.n_piles - 1 for e in estimates)
+        if not dof:
+            return None
+        return math.sqrt(sum((e.n_piles - 1) * e.sd_deg**2 for e in estimates) / dof)
+
+    def _update_residuals(self):
+        """Every point's residual and its uncertainty, from the SDs pooled so far (in place:
+        the points that calibrate() holds see the update)."""
+        sds = [self.pooled_sd(i) for i in range(len(self.chain_lengths))]
+        for point in self.points.values():
+            estimates = point["estimates"]
+            if any(e.sem_deg is None for e in estimates):
+                point.update(residual_deg=None, uncertainty_deg=None)
+                continue
+            sems = np.array([max(sd, SD_FLOOR) / math.sqrt(e.n_piles)
+                             for sd, e in zip(sds, estimates)])
+            weights = 1 / sems**2
+            residuals = np.array([e.mean_deg - t for e, t in zip(estimates, self.targets)])
+            point.update(residual_deg=float(weights @ residuals / weights.sum()),
+                         uncertainty_deg=float(1 / math.sqrt(weights.sum())))
 
 
 def calibrate(evaluate, chain_lengths, targets, mu_range=MU_RANGE,
@@ -200,36 +231,73 @@ def _pile_ends(c: Calibration, mu_range, max_evaluations) -> tuple:
     return ends["lo"], ends["hi"]
 
 
+@dataclass(frozen=True)
+class HeapLine:
+    """The least-squares line angle = intercept + slope mu through every pile replica of some
+    evaluations of one chain length."""
+    slope_deg: float
+    intercept_deg: float
+    residual_sd_deg: float      # of the heaps about the line: their scatter and its lack of fit
+    n_heaps: int
+    mean_mu: float              # the heaps' mean mu
+    spread_mu: float            # sum over the heaps of (mu - mean_mu)^2
+
+    def sem_at(self, mu: float) -> float:
+        """The standard error of the line at `mu`."""
+        return self.residual_sd_deg * math.sqrt(
+            1 / self.n_heaps + (mu - self.mean_mu) ** 2 / self.spread_mu)
+
+
+def heap_line(points, index: int) -> HeapLine:
+    """The line through the heaps of chain length number `index` in `points`, from each
+    evaluation's pile count n, mean and SD: ordinary least squares over single heaps needs
+    only these (the heaps' residual sum of squares is sum (n - 1) SD^2 within the evaluations
+    plus sum n (mean - line)^2 about the line)."""
+    estimates = [p["estimates"][index] for p in points]
+    mus = np.array([p["mu"] for p in points])
+    n = np.array([e.n_piles for e in estimates], dtype=float)
+    means = np.array([e.mean_deg for e in estimates])
+    sds = np.array([e.sd_deg for e in estimates])
+    heaps = n.sum()
+    mean_mu, mean_angle = n @ mus / heaps, n @ means / heaps
+    spread = n @ (mus - mean_mu) ** 2
+    slope = n @ ((mus - mean_mu) * (means - mean_angle)) / spread
+    intercept = mean_angle - slope * mean_mu
+    squares = (n - 1) @ sds**2 + n @ (means - intercept - slope * mus) ** 2
+    residual_sd = max(math.sqrt(squares / (heaps - 2)), SD_FLOOR)
+    return HeapLine(float(slope), float(intercept), residual_sd, int(heaps), float(mean_mu),
+                    float(spread))
+
+
 def least_squares_mu(points, targets) -> tuple:
-    """(mu, uncertainty, [residual at mu per chain length]) from a line per chain length through
-    `points` (evaluations with estimates); None, None, [] if the slopes are zero or of both
-    signs."""
-    n_lengths = len(targets)
+    """(mu, uncertainty, [residual at mu per chain length], [HeapLine per chain length]) from a
+    line per chain length through the heaps of `points` (evaluations with estimates, at least
+    two values of mu); mu and uncertainty None and no residuals if the slopes are zero or of
+    both signs."""
+    lines = [heap_line(points, i) for i in range(len(targets))]
+    signs = {np.sign(line.slope_deg) for line in lines}
+    if len(signs) > 1 or 0 in signs:
+        return None, None, [], lines
     numerator = denominator = 0.0
-    lines = []
-    for i in range(n_lengths):
-        mus = np.array([p["mu"] for p in points])
-        means = np.array([p["estimates"][i].mean_deg for p in points])
-        sems = np.array([max(p["estimates"][i].sem_deg, 1e-3) for p in points])
-        slope, intercept = np.polyfit(mus, means, 1, w=1 / sems)
-        weight = 1 / float(np.mean(sems**2))
-        numerator += weight * slope * (targets[i] - intercept)
-        denominator += weight * slope**2
-        lines.append((slope, intercept))
-    signs = {np.sign(slope) for slope, _ in lines}
-    if not denominator > 0 or len(signs) > 1 or 0 in signs:
-        return None, None, []
+    for line, target in zip(lines, targets):
+        own_mu = (target - line.intercept_deg) / line.slope_deg
+        weight = 1 / line.sem_at(own_mu) ** 2
+        numerator += weight * line.slope_deg * (target - line.intercept_deg)
+        denominator += weight * line.slope_deg**2
     mu = numerator / denominator
-    residuals = [intercept + slope * mu - t for (slope, intercept), t in zip(lines, targets)]
-    return float(mu), float(1 / math.sqrt(denominator)), residuals
+    residuals = [line.intercept_deg + line.slope_deg * mu - t for line, t in zip(lines, targets)]
+    return float(mu), float(1 / math.sqrt(denominator)), residuals, lines
 
 
 def _result(c: Calibration, status, message, bracket) -> dict:
     mu = uncertainty = None
-    residuals = []
+    residuals, lines, line_mus = [], [], []
     if bracket:
-        points = sorted({p["mu"]: p for p in bracket}.values(), key=lambda p: p["mu"])
-        mu, uncertainty, residuals = least_squares_mu(points, c.targets)
+        low, high = min(p["mu"] for p in bracket), max(p["mu"] for p in bracket)
+        points = sorted((p for p in c.points.values()
+                         if low <= p["mu"] <= high and _has_angle(p)), key=lambda p: p["mu"])
+        line_mus = [p["mu"] for p in points]
+        mu, uncertainty, residuals, lines = least_squares_mu(points, c.targets)
         if mu is None:
             best = min(points, key=lambda p: abs(p["residual_deg"]))
             mu = best["mu"]
@@ -239,28 +307,39 @@ def _result(c: Calibration, status, message, bracket) -> dict:
                     "uncertainty_deg": p["uncertainty_deg"],
                     "chain_lengths": [asdict(e) for e in p["estimates"]]}
                    for p in sorted(c.points.values(), key=lambda p: p["mu"])]
+    lengths = list(map(str, c.chain_lengths))
     return {"status": status, "message": message, "mu": mu, "mu_uncertainty": uncertainty,
             "chain_lengths": c.chain_lengths, "target_angles_deg": c.targets,
-            "residuals_at_mu_deg": dict(zip(map(str, c.chain_lengths), residuals)),
+            "residuals_at_mu_deg": dict(zip(lengths, residuals)),
+            "pooled_sd_deg": dict(zip(lengths, (c.pooled_sd(i) for i in range(len(lengths))))),
+            "line_mus": line_mus,
+            "lines": dict(zip(lengths, (asdict(line) for line in lines))),
             "n_evaluations": len(c.points),
             "n_runs": sum(e.n_replicas for p in c.points.values() for e in p["estimates"]),
             "evaluations": evaluations}
 
 
 def plot_calibration(calibration: dict, path):
-    """calibration.png: the mean angle +- standard error against mu for each chain length, the
-    targets (dashed) and the calibrated mu +- its uncertainty (shaded)."""
+    """calibration.png: the mean angle +- standard error (from the pooled SD) against mu for
+    each chain length, the line through the final bracket's heaps, the targets (dashed) and the
+    calibrated mu +- its uncertainty (shaded)."""
     from flexchain_tools.measure.figures import new_figure, save_png  # matplotlib when needed
 
     figure, axes = new_figure()
     for i, (m, target) in enumerate(zip(calibration["chain_lengths"],
                                         calibration["target_angles_deg"])):
         rows = [(e["mu"], e["chain_lengths"][i]) for e in calibration["evaluations"]]
-        rows = [(mu, est) for mu, est in rows if est["mean_deg"] is not None]
+        rows = [(mu, est) for mu, est in rows if est["sem_deg"] is not None]
+        sd = calibration["pooled_sd_deg"][str(m)]
         colour = f"C{i}"
         axes.errorbar([mu for mu, _ in rows], [est["mean_deg"] for _, est in rows],
-                      yerr=[est["sem_deg"] or 0.0 for _, est in rows], marker="o", ls="none",
-                      capsize=3, color=colour, label=f"M = {m}")
+                      yerr=[sd / math.sqrt(est["n_piles"]) for _, est in rows], marker="o",
+                      ls="none", capsize=3, color=colour, label=f"M = {m}")
+        line = calibration["lines"].get(str(m))
+        if line:
+            span = np.array([min(calibration["line_mus"]), max(calibration["line_mus"])])
+            axes.plot(span, line["intercept_deg"] + line["slope_deg"] * span, color=colour,
+                      lw=1)
         axes.axhline(target, color=colour, ls="--", lw=1)
     if calibration["mu"] is not None:
         axes.axvline(calibration["mu"], color="k", lw=1)
