@@ -1,7 +1,7 @@
 """heap's defaults follow the calibration of the chain length's group: single beads get the mu
 and the lab case they were calibrated on (the lift at D = 16 mm, H/D 4, 5 mm/s, mu = 0.272, as
 docs/validation/lab-calibration-M1 ran it), chains theirs (the lab's funnel, 3,360 beads fed 240
-at a time, mu = 0.105, as docs/validation/lab-calibration-M12 ran it); every given option
+at a time, mu = 0.111, as docs/validation/lab-calibration-M12 ran it); every given option
 overrides its part. Other commands keep mu = 0.3."""
 import json
 from pathlib import Path
@@ -81,26 +81,26 @@ def test_chains_of_12_default_to_the_fed_funnel_they_were_calibrated_on():
     study = rows[rows["row"] == "replica"]
     case = heap_case()
     assert calibration["chain_lengths"] == [12] and calibration["target_angles_deg"] == [41.0]
-    assert case.mu == round(calibration["mu"], 3) == 0.105
+    assert case.mu == round(calibration["mu"], 3) == 0.111
     assert study["mu"].min() < case.mu < study["mu"].max()
     for field, value in [("protocol", case.protocol), ("preset", case.preset.name),
                          ("chain_length", case.chain_length), ("n_beads", case.n_beads),
                          ("feed_beads", case.feed_beads), ("kn", case.preset.kn)]:
         assert (study[field] == value).all(), field
-    assert case == make_case("funnel", 12, 0.105, "default", beads=3360, feed_beads=240)
+    assert case == make_case("funnel", 12, 0.111, "default", beads=3360, feed_beads=240)
 
 
 @pytest.mark.parametrize("m, beads, feed", [(4, 3360, 240), (24, 3360, 240), (2, 3360, 240),
                                             (7, 3360, 238), (48, 3360, 240), (100, 3400, 200)])
 def test_other_chains_take_the_same_funnel_in_the_nearest_whole_chains(m, beads, feed):
-    assert heap_case("-M", m) == make_case("funnel", m, 0.105, "default", beads=beads,
+    assert heap_case("-M", m) == make_case("funnel", m, 0.111, "default", beads=beads,
                                            feed_beads=feed)
 
 
 def test_a_given_fill_or_portion_overrides_the_calibrated_ones():
-    assert heap_case("--beads", 96) == make_case("funnel", 12, 0.105, "default", beads=96,
+    assert heap_case("--beads", 96) == make_case("funnel", 12, 0.111, "default", beads=96,
                                                  feed_beads=96)
-    assert heap_case("--feed-beads", 480) == make_case("funnel", 12, 0.105, "default",
+    assert heap_case("--feed-beads", 480) == make_case("funnel", 12, 0.111, "default",
                                                        beads=3360, feed_beads=480)
     assert heap_case("--mu", 0.3) == make_case("funnel", 12, 0.3, "default", beads=3360,
                                                feed_beads=240)
@@ -118,7 +118,7 @@ def test_an_option_of_the_other_method_is_refused_with_the_protocol_to_give(opti
         heap_case(*options)
     assert f"takes no {refused}; give --protocol {protocol} for it" in str(error.value)
     given = heap_case(*options, "--protocol", protocol)
-    assert (given.protocol, given.mu) == (protocol, 0.272 if options[1] == 1 else 0.105)
+    assert (given.protocol, given.mu) == (protocol, 0.272 if options[1] == 1 else 0.111)
 
 
 @pytest.mark.parametrize("options, protocol", [(["--protocol", "pour"], "pour"),
@@ -127,7 +127,7 @@ def test_an_option_of_the_other_method_is_refused_with_the_protocol_to_give(opti
                                                (["--preset", "quick"], None)])
 def test_another_method_or_preset_keeps_the_chains_mu(options, protocol):
     assert heap_case("-M", 12, *options) == make_case(
-        protocol, 12, 0.105, "quick" if "quick" in options else "default",
+        protocol, 12, 0.111, "quick" if "quick" in options else "default",
         base="flat" if "flat" in options else None)
 
 
@@ -146,10 +146,10 @@ def test_the_printed_case_names_method_tube_mass_and_mu():
         "1 rank(s)")
     assert describe_case(heap_case(), 2) == (
         "case: the lab's funnel, a 15 mm mouth 2 cm above the heap, fed 240 beads at a time; "
-        "3360 beads (110.5 g) of M = 12; mu = 0.105 (calibrated for chains to the lab's 41 deg, "
+        "3360 beads (110.5 g) of M = 12; mu = 0.111 (calibrated for chains to the lab's 41 deg, "
         "docs/validation/lab-calibration-M12); k_n = 1e4 N/m; seed 1; 2 rank(s)")
     assert describe_case(heap_case("-M", 24), 2).endswith(
-        "3360 beads (110.5 g) of M = 24; mu = 0.105 (the chains' mu, calibrated on M = 12 to the "
+        "3360 beads (110.5 g) of M = 24; mu = 0.111 (the chains' mu, calibrated on M = 12 to the "
         "lab's 41 deg, docs/validation/lab-calibration-M12); k_n = 1e4 N/m; seed 1; 2 rank(s)")
 
 

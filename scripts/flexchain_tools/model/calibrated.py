@@ -42,7 +42,7 @@ CALIBRATED = {
     "single beads": CalibratedCase("single beads", 1, "lift", mu=0.272,
                                    target_angle_deg=33.0, study="lab-calibration-M1",
                                    tube_diameter=0.016, aspect_ratio=4.0, lift_speed=0.005),
-    "chains": CalibratedCase("chains", 12, "funnel", mu=0.105, target_angle_deg=41.0,
+    "chains": CalibratedCase("chains", 12, "funnel", mu=0.111, target_angle_deg=41.0,
                              study="lab-calibration-M12", beads=3360, feed_beads=240),
 }
 
