@@ -19,8 +19,10 @@ from flexchain_tools.model.heap_case import FunnelGeometry, case_name, make_case
 from flexchain_tools.running.liggghts import run_liggghts
 
 M, BEADS, FEED = 12, 720, 240           # three portions of 20 chains
+# mu is given, not the chains' calibrated default: the steps at which the portions pour (the
+# stopped run below) are those of this trajectory
 CASE = ["--protocol", "funnel", "--preset", "quick", "--chain-length", M, "--beads", BEADS,
-        "--kn", 1e4, "--feed-beads", FEED, "--np", 2]
+        "--kn", 1e4, "--feed-beads", FEED, "--mu", 0.105, "--np", 2]
 D0 = 0.002
 FED = re.compile(r"^flexchain: funnel fed chains (\d+) to (\d+) at step (\d+), moved by (\S+) m: "
                  r"(\d+) poured beads were above the tip", re.MULTILINE)
