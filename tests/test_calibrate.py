@@ -11,7 +11,8 @@ import pytest
 from flexchain_tools.cli import main
 from flexchain_tools.core.errors import UserError
 from flexchain_tools.studies import replicas
-from flexchain_tools.studies.calibrate import Estimate, calibrate, heap_line, least_squares_mu
+from flexchain_tools.studies.calibrate import (Estimate, calibrate, heap_line,
+                                               least_squares_mu, plot_calibration)
 from study_fakes import FakeHeaps
 
 
@@ -225,6 +226,16 @@ def test_heaps_that_are_no_piles_stop_the_calibration_plainly():
     result = calibrate(evaluate, [24], [45.0], max_evaluations=4)
     assert result["status"] == "no pile" and result["n_evaluations"] == 4
     assert "M = 24 gave 1 pile(s) in 3 replicas" in result["message"]
+    assert result["pooled_sd_deg"] == {"24": None} and result["lines"] == {}
+
+
+def test_the_plot_draws_evaluations_without_a_standard_error(tmp_path):
+    """A single pile has a mean but no SD; with no evaluation of two piles there is no pooled
+    SD either: the plot still draws the means."""
+    result = calibrate(lambda mu: [Estimate(24, 41.0, None, 1, 3)], [24], [45.0],
+                       max_evaluations=2)
+    plot_calibration(result, tmp_path / "calibration.png")
+    assert (tmp_path / "calibration.png").read_bytes().startswith(b"\x89PNG")
 
 
 def test_a_falling_response_is_bracketed_too():

@@ -329,8 +329,8 @@ def plot_calibration(calibration: dict, path):
     for i, (m, target) in enumerate(zip(calibration["chain_lengths"],
                                         calibration["target_angles_deg"])):
         rows = [(e["mu"], e["chain_lengths"][i]) for e in calibration["evaluations"]]
-        rows = [(mu, est) for mu, est in rows if est["sem_deg"] is not None]
-        sd = calibration["pooled_sd_deg"][str(m)]
+        rows = [(mu, est) for mu, est in rows if est["mean_deg"] is not None]
+        sd = calibration["pooled_sd_deg"][str(m)] or 0.0
         colour = f"C{i}"
         axes.errorbar([mu for mu, _ in rows], [est["mean_deg"] for _, est in rows],
                       yerr=[sd / math.sqrt(est["n_piles"]) for _, est in rows], marker="o",
