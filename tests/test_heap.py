@@ -296,7 +296,10 @@ def test_the_quick_pour_run_twice_gives_the_same_final_dump_byte_for_byte(ligggh
 def test_the_pour_lands_on_its_rough_base_and_is_measured_about_its_centre(liggghts_binary,
                                                                             tmp_path):
     out = tmp_path / "pour"
-    result = flexchain("heap", "--protocol", "pour", "--preset", "quick", "--np", 2, "--out", out)
+    # at the studies' mu: at the chains' calibrated mu a few chains of this small pour roll off
+    # its disk (the `edge` regime), and this test is of the heap that stays on it
+    result = flexchain("heap", "--protocol", "pour", "--preset", "quick", "--mu", 0.3, "--np", 2,
+                       "--out", out)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     outputs = summary["outputs"]
