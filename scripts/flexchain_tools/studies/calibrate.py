@@ -330,12 +330,14 @@ def plot_calibration(calibration: dict, path):
                                         calibration["target_angles_deg"])):
         rows = [(e["mu"], e["chain_lengths"][i]) for e in calibration["evaluations"]]
         rows = [(mu, est) for mu, est in rows if est["mean_deg"] is not None]
-        sd = calibration["pooled_sd_deg"][str(m)] or 0.0
+        # a calibration.json of the former rule has no pooled SD: its own standard errors
+        sd = calibration.get("pooled_sd_deg", {}).get(str(m))
         colour = f"C{i}"
         axes.errorbar([mu for mu, _ in rows], [est["mean_deg"] for _, est in rows],
-                      yerr=[sd / math.sqrt(est["n_piles"]) for _, est in rows], marker="o",
-                      ls="none", capsize=3, color=colour, label=f"M = {m}")
-        line = calibration["lines"].get(str(m))
+                      yerr=[sd / math.sqrt(est["n_piles"]) if sd else est["sem_deg"] or 0.0
+                            for _, est in rows],
+                      marker="o", ls="none", capsize=3, color=colour, label=f"M = {m}")
+        line = calibration.get("lines", {}).get(str(m))
         if line:
             span = np.array([min(calibration["line_mus"]), max(calibration["line_mus"])])
             axes.plot(span, line["intercept_deg"] + line["slope_deg"] * span, color=colour,
