@@ -148,11 +148,15 @@ def test_a_checkout_without_git_has_no_commit(checkout, tmp_path):
 
 # --- a heap folder of another version ---
 
+# The prepared heap of these tests: the quick lift at the studies' mu (given, so that a new
+# calibrated default does not change the case)
+QUICK_LIFT = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3"]
+
+
 @pytest.fixture(scope="module")
 def prepared_once(tmp_path_factory):
     out = tmp_path_factory.mktemp("prepared") / "run"
-    assert main(["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--prepare-only",
-                 "--out", str(out)]) == 0
+    assert main([*QUICK_LIFT, "--prepare-only", "--out", str(out)]) == 0
     return out
 
 
@@ -198,8 +202,7 @@ def test_resume_of_a_folder_another_version_prepared_is_refused(prepared, capsys
     own = own_code(prepared)
     set_code(prepared / "case.json", code)
     monkeypatch.setattr(heap, "run_deck", lambda *args: pytest.fail("LIGGGHTS was started"))
-    args = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--out", str(prepared),
-            "--resume"]
+    args = [*QUICK_LIFT, "--out", str(prepared), "--resume"]
     assert main(args) == 2
     error = capsys.readouterr().err
     assert error.startswith(f"flexchain heap: error: {prepared} was prepared by another code "
@@ -217,8 +220,7 @@ def test_resume_follows_the_decks_that_the_run_reads(prepared, capsys, monkeypat
     monkeypatch.setattr(heap, "run_deck", lambda *args: pytest.fail("LIGGGHTS was started"))
     recorded = own_code(prepared)
     set_code(prepared / "case.json", {**recorded, "run_identity": "1" * 16})
-    args = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--out", str(prepared),
-            "--resume"]
+    args = [*QUICK_LIFT, "--out", str(prepared), "--resume"]
     assert main(args) == 2
     assert "was prepared by another code version (run identity 1111111111111111" in \
         capsys.readouterr().err
@@ -229,8 +231,7 @@ def test_resume_of_a_heap_another_version_made_is_refused(prepared, capsys):
     summary = {"status": "complete", "outputs": {}, "code": OTHER,
                "inputs": {**stored["case"], "variables": stored["prepared"]["variables"]}}
     (prepared / "summary.json").write_text(json.dumps(summary))
-    args = ["heap", "--protocol", "lift", "--preset", "quick", "--mu", "0.3", "--out", str(prepared),
-            "--resume"]
+    args = [*QUICK_LIFT, "--out", str(prepared), "--resume"]
     assert main(args) == 2
     assert "was made by another code version (run identity 0123456789abcdef" in \
         capsys.readouterr().err
